@@ -1,0 +1,5 @@
+import sys
+
+from eyehand.cli.inspect import main
+
+sys.exit(main())
