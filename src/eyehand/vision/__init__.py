@@ -4,11 +4,18 @@ Images are ``(H, W)`` uint8 gray or ``(H, W, 3)`` uint8 BGR (OpenCV order). See 
 """
 
 from eyehand.vision.camera import PinholeCamera
+from eyehand.vision.color import check_image, to_bgr, to_gray
 from eyehand.vision.io import ImageError, decode_image, load_image
+from eyehand.vision.metrics import mse, psnr
 from eyehand.vision.render import render_plane, wall_to_image_homography
 
 __all__ = [
     "ImageError",
+    "check_image",
+    "mse",
+    "psnr",
+    "to_bgr",
+    "to_gray",
     "PinholeCamera",
     "decode_image",
     "load_image",
