@@ -42,7 +42,7 @@ def test_pairs_by_stem_sorted_with_labels(tmp_path):
     assert [s.label for s in ds.samples] == ["Crack", "Free", None]
     assert ds.problems == ()
     image, mask = read_sample(ds.samples[0])
-    assert image.shape == (20, 30) and image.dtype == np.uint8
+    assert image.shape == (20, 30, 3) and image.dtype == np.uint8
     assert mask.dtype == bool and mask.sum() == 3 * 30
 
 

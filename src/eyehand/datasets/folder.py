@@ -17,9 +17,10 @@ import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 from PIL import Image, UnidentifiedImageError
+
+from eyehand.vision.io import ImageError, load_image
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 SPLITS = ("all", "dev", "test")
@@ -242,20 +243,17 @@ def load_folder_dataset(root: str | Path, *, split: str = "all") -> FolderDatase
 
 
 def read_image(path: str | Path) -> np.ndarray:
-    """Decode an image file to ``(H, W)`` uint8 gray or ``(H, W, 3)`` uint8 BGR.
+    """Decode an image file to ``(H, W, 3)`` uint8 BGR with :func:`eyehand.vision.io.load_image`.
 
     Raises
     ------
     DatasetError
-        If the file cannot be decoded.
+        If the file is missing, truncated or cannot be decoded.
     """
-    # ANYCOLOR keeps gray files 2-D and converts any bit depth to 8 bits.
-    image = cv2.imread(str(path), cv2.IMREAD_ANYCOLOR)
-    if image is None:
-        raise DatasetError(f"{path}: cannot decode the image")
-    if image.ndim == 3 and image.shape[2] == 4:
-        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
-    return image
+    try:
+        return load_image(path)
+    except ImageError as exc:
+        raise DatasetError(str(exc)) from None
 
 
 def read_mask(path: str | Path) -> np.ndarray:
@@ -269,10 +267,10 @@ def read_mask(path: str | Path) -> np.ndarray:
     DatasetError
         If the file cannot be decoded.
     """
-    mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if mask is None:
-        raise DatasetError(f"{path}: cannot decode the mask")
-    return mask >= MASK_THRESHOLD
+    try:
+        return load_image(path, as_gray=True) >= MASK_THRESHOLD
+    except ImageError as exc:
+        raise DatasetError(str(exc)) from None
 
 
 def read_sample(sample: Sample) -> tuple[np.ndarray, np.ndarray]:
