@@ -5,11 +5,27 @@ Images are ``(H, W)`` uint8 gray or ``(H, W, 3)`` uint8 BGR (OpenCV order). See 
 
 from eyehand.vision.camera import PinholeCamera
 from eyehand.vision.color import check_image, to_bgr, to_gray
+from eyehand.vision.edges import (
+    EDGE_METHODS,
+    canny,
+    canny_thresholds,
+    detect_edges,
+    laplacian_of_gaussian,
+    prewitt,
+    sobel,
+)
 from eyehand.vision.io import ImageError, decode_image, load_image
 from eyehand.vision.metrics import mse, psnr
 from eyehand.vision.render import render_plane, wall_to_image_homography
 
 __all__ = [
+    "EDGE_METHODS",
+    "canny",
+    "canny_thresholds",
+    "detect_edges",
+    "laplacian_of_gaussian",
+    "prewitt",
+    "sobel",
     "ImageError",
     "check_image",
     "mse",
