@@ -14,6 +14,7 @@ from eyehand.vision.edges import (
     prewitt,
     sobel,
 )
+from eyehand.vision.hough import hough_circles, hough_lines, hough_lines_p
 from eyehand.vision.io import ImageError, decode_image, load_image
 from eyehand.vision.metrics import mse, psnr
 from eyehand.vision.render import render_plane, wall_to_image_homography
@@ -34,6 +35,9 @@ __all__ = [
     "to_gray",
     "PinholeCamera",
     "decode_image",
+    "hough_circles",
+    "hough_lines",
+    "hough_lines_p",
     "load_image",
     "render_plane",
     "wall_to_image_homography",
