@@ -1,0 +1,187 @@
+"""Closed-form inverse kinematics of the 5-DOF arm (yaw, three parallel pitches, roll).
+
+A target is the tool point ``p = (x, y, z)`` (m, base frame) plus the tool *pitch* θ and
+*roll* ρ (rad), defined in the world so that they do not depend on the solution branch.
+With ``α = atan2(y, x)`` the target's azimuth and ``r̂ = (cos α, sin α, 0)``:
+
+- the approach axis (tool z) is ``a = cos θ · r̂ − sin θ · ẑ`` — θ = 0 points the tool
+  horizontally away from the base axis, θ = π/2 points it straight down;
+- the tool orientation is ``base_R_tool = Rz(α) · Ry(θ + π/2) · Rz(ρ)``.
+
+A 5-DOF arm cannot take any orientation: the approach axis must lie in the vertical plane
+through the base axis and the tool point, which is why the target has two angles, not three.
+
+Solution branches: base *front* (``q1 = α``) or *back* (``q1 = α ± π``, the arm leans over
+backwards), times elbow *up* or *down* — up to four. Each is checked against the joint
+limits; a target with no valid branch gets a reason.
+
+The same algebra runs vectorised over ``(N,)`` targets in :func:`solve_batch`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from eyehand.robot import model as arm
+
+BRANCHES = (("front", "up"), ("front", "down"), ("back", "up"), ("back", "down"))
+#: Reason codes of :func:`solve_batch`.
+OK, OUT_OF_REACH, JOINT_LIMITS = 0, 1, 2
+_ON_AXIS = 1e-12
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """All valid joint solutions of one target, or why there is none.
+
+    ``solutions`` is ``(k, 5)`` rad (k = 0..4), ``branches`` names each row
+    (``"front/up"``, ...), ``reason`` is None when k > 0.
+    """
+
+    solutions: np.ndarray
+    branches: tuple[str, ...]
+    reason: str | None
+
+    @property
+    def ok(self) -> bool:
+        return len(self.solutions) > 0
+
+    def closest_to(self, q_ref: np.ndarray) -> np.ndarray:
+        """The solution nearest ``q_ref`` (Euclidean in joint space)."""
+        if not self.ok:
+            raise ValueError(f"no IK solution: {self.reason}")
+        return self.solutions[np.argmin(np.linalg.norm(self.solutions - q_ref, axis=1))]
+
+    def to_dict(self) -> dict:
+        return {"solutions": self.solutions.tolist(), "branches": list(self.branches),
+                "reason": self.reason}
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def pose_from_task(p, pitch: float, roll: float) -> np.ndarray:
+    """``base_T_tool`` (4×4) of a task target (see the module docstring)."""
+    p = np.asarray(p, dtype=float)
+    alpha = np.arctan2(p[1], p[0]) if np.hypot(p[0], p[1]) > _ON_AXIS else 0.0
+    b = pitch + np.pi / 2
+    ca, sa, cb, sb, cr, sr = np.cos(alpha), np.sin(alpha), np.cos(b), np.sin(b), np.cos(roll), np.sin(roll)
+    rz_a = np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1]])
+    ry_b = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    rz_r = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
+    out = np.eye(4)
+    out[:3, :3] = rz_a @ ry_b @ rz_r
+    out[:3, 3] = p
+    return out
+
+
+def task_from_pose(base_T_tool: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Inverse of :func:`pose_from_task`: ``(p, pitch, roll)`` of a reachable-type pose.
+
+    The orientation is projected on the arm's plane; a pose whose approach axis leaves that
+    plane has no exact 5-DOF solution, and the result is the nearest in-plane target.
+    """
+    p = base_T_tool[:3, 3].copy()
+    rot = base_T_tool[:3, :3]
+    alpha = np.arctan2(p[1], p[0]) if np.hypot(p[0], p[1]) > _ON_AXIS else 0.0
+    r_hat = np.array([np.cos(alpha), np.sin(alpha), 0.0])
+    a = rot[:, 2]
+    pitch = float(np.arctan2(-a[2], a @ r_hat))
+    r0 = pose_from_task(p, pitch, 0.0)[:3, :3]
+    rr = r0.T @ rot
+    roll = float(np.arctan2(rr[1, 0], rr[0, 0]))
+    return p, pitch, roll
+
+
+def solve_batch(p, pitch, roll, limits: np.ndarray | None = None):
+    """Vectorised analytic IK over N targets.
+
+    Parameters
+    ----------
+    p : (N, 3) array_like
+        Tool points (m).
+    pitch, roll : (N,) array_like
+        Tool pitch and roll (rad), as in the module docstring.
+    limits : (5, 2) ndarray, optional
+        Joint limits; :data:`eyehand.robot.model.JOINT_LIMITS` by default.
+
+    Returns
+    -------
+    q : (N, 4, 5) ndarray
+        Joint solutions for the branches :data:`BRANCHES` (NaN where out of reach).
+    valid : (N, 4) bool ndarray
+        Branch reachable and inside the limits.
+    reason : (N,) int ndarray
+        :data:`OK`, :data:`OUT_OF_REACH` (wrist point outside the annulus the upper arm and
+        forearm sweep) or :data:`JOINT_LIMITS` (reachable, but every branch breaks a limit).
+    """
+    p = np.atleast_2d(np.asarray(p, dtype=float))
+    n = len(p)
+    pitch = np.broadcast_to(np.asarray(pitch, dtype=float), (n,))
+    roll = np.broadcast_to(np.asarray(roll, dtype=float), (n,))
+    limits = arm.JOINT_LIMITS if limits is None else np.asarray(limits, dtype=float)
+    l2, l3, lt, h = arm.UPPER_ARM, arm.FOREARM, arm.WRIST_TO_TOOL, arm.SHOULDER_HEIGHT
+
+    r = np.hypot(p[:, 0], p[:, 1])
+    alpha = np.where(r > _ON_AXIS, np.arctan2(p[:, 1], p[:, 0]), 0.0)
+    radial = r - lt * np.cos(pitch)          # wrist point along r̂
+    v = p[:, 2] + lt * np.sin(pitch) - h     # wrist point above the shoulder axis
+    cos_q3 = (radial**2 + v**2 - l2**2 - l3**2) / (2 * l2 * l3)
+    # Round-off can put an exactly stretched target a hair past ±1.
+    reach = np.abs(cos_q3) <= 1 + 1e-12
+    q3_mag = np.arccos(np.clip(cos_q3, -1, 1))
+
+    q = np.full((n, 4, 5), np.nan)
+    for k, (base, elbow) in enumerate(BRANCHES):
+        s = 1.0 if base == "front" else -1.0
+        q1 = alpha if base == "front" else _wrap(alpha + np.pi)
+        q3 = q3_mag if elbow == "up" else -q3_mag
+        u = s * radial
+        q2 = np.arctan2(u, v) - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
+        phi = s * (pitch + np.pi / 2)        # q2 + q3 + q4 = angle of a from +z in the plane
+        q4 = _wrap(phi - q2 - q3)
+        q5 = _wrap(roll if base == "front" else roll - np.pi)
+        # The roll range is wider than 2π−… on one side only: try one turn the other way.
+        q5 = np.where(q5 > limits[4, 1], q5 - 2 * np.pi, q5)
+        q5 = np.where(q5 < limits[4, 0], q5 + 2 * np.pi, q5)
+        q[:, k] = np.stack([q1, _wrap(q2), q3, q4, q5], axis=1)
+    q[~reach] = np.nan
+    inside = np.all((q >= limits[:, 0]) & (q <= limits[:, 1]), axis=2)
+    valid = inside & reach[:, None]
+    reason = np.where(valid.any(axis=1), OK, np.where(reach, JOINT_LIMITS, OUT_OF_REACH))
+    return q, valid, reason
+
+
+def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None) -> IKSolution:
+    """Every valid joint solution of one target, or the reason there is none.
+
+    See :func:`solve_batch` for the algebra and :data:`BRANCHES` for the branch order.
+    """
+    p = np.asarray(p, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"p must be a finite (3,) tool point in m, got {p!r}")
+    if not (np.isfinite(pitch) and np.isfinite(roll)):
+        raise ValueError(f"pitch and roll must be finite, got {pitch}, {roll}")
+    limits = arm.JOINT_LIMITS if limits is None else np.asarray(limits, dtype=float)
+    q, valid, code = solve_batch(p[None], [pitch], [roll], limits)
+    q, valid = q[0], valid[0]
+    names = tuple(f"{b}/{e}" for (b, e), ok in zip(BRANCHES, valid) if ok)
+    if valid.any():
+        return IKSolution(q[valid], names, None)
+    if code[0] == OUT_OF_REACH:
+        lt, h = arm.WRIST_TO_TOOL, arm.SHOULDER_HEIGHT
+        radial = np.hypot(p[0], p[1]) - lt * np.cos(pitch)
+        dist = np.hypot(radial, p[2] + lt * np.sin(pitch) - h)
+        reason = (f"out of reach: with pitch {pitch:.4g} rad the wrist point is {dist:.4f} m "
+                  f"from the shoulder axis; upper arm + forearm reach "
+                  f"[{abs(arm.UPPER_ARM - arm.FOREARM):.4f}, {arm.UPPER_ARM + arm.FOREARM:.4f}] m")
+        return IKSolution(np.empty((0, 5)), (), reason)
+    parts = []
+    for (b, e), row in zip(BRANCHES, q):
+        bad = [f"{arm.JOINT_NAMES[j]} {row[j]:.4f} outside [{limits[j, 0]:.4g}, {limits[j, 1]:.4g}]"
+               for j in range(5) if not limits[j, 0] <= row[j] <= limits[j, 1]]
+        parts.append(f"{b}/{e}: " + ", ".join(bad))
+    return IKSolution(np.empty((0, 5)), (), "joint limits: " + "; ".join(parts))

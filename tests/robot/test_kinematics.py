@@ -1,0 +1,143 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from eyehand.robot import dh, ik_analytic, model
+from eyehand.robot.kinematics import ArmKinematics
+from eyehand.robot.pinmodel import load_arm_model
+from eyehand.robot.workspace import (
+    manipulability_dexterity,
+    position_jacobian_batch,
+    reachable_workspace,
+    workspace_map,
+)
+
+RNG = np.random.default_rng(42)
+Q = RNG.uniform(model.JOINT_LIMITS[:, 0], model.JOINT_LIMITS[:, 1], size=(200, 5))
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return ArmKinematics()
+
+
+def test_dh_forward_kinematics_equals_urdf(kin):
+    for q in Q:
+        # both are products of exact rotations: agreement to round-off
+        np.testing.assert_allclose(dh.dh_tool_pose(q), kin.pose(q), atol=1e-12)
+
+
+def test_analytic_ik_recovers_every_configuration(kin):
+    for q in Q:
+        base_T_tool = kin.pose(q)
+        p, pitch, roll = ik_analytic.task_from_pose(base_T_tool)
+        sol = ik_analytic.solve(p, pitch, roll)
+        assert sol.ok
+        # the configuration we started from is one of the branches
+        assert np.min(np.linalg.norm(sol.solutions - q, axis=1)) < 1e-9
+        for qs in sol.solutions:
+            assert model.within_limits(qs)
+            # every other branch reaches the same pose
+            np.testing.assert_allclose(kin.pose(qs), base_T_tool, atol=1e-9)
+
+
+def test_batch_equals_single():
+    poses = [dh.dh_tool_pose(q) for q in Q[:50]]
+    tasks = [ik_analytic.task_from_pose(T) for T in poses]
+    p = np.array([t[0] for t in tasks])
+    q, valid, reason = ik_analytic.solve_batch(p, [t[1] for t in tasks], [t[2] for t in tasks])
+    assert np.all(reason == ik_analytic.OK)
+    for i, t in enumerate(tasks):
+        np.testing.assert_allclose(ik_analytic.solve(*t).solutions, q[i][valid[i]], atol=0)
+
+
+def test_task_pose_round_trip():
+    T = ik_analytic.pose_from_task([0.2, -0.1, 0.15], 0.7, -1.2)
+    p, pitch, roll = ik_analytic.task_from_pose(T)
+    np.testing.assert_allclose([*p, pitch, roll], [0.2, -0.1, 0.15, 0.7, -1.2], atol=1e-12)
+    # pitch pi/2 points the approach axis straight down
+    np.testing.assert_allclose(ik_analytic.pose_from_task([0.2, 0, 0], np.pi / 2, 0)[:3, 2],
+                               [0, 0, -1], atol=1e-15)
+
+
+def test_unreachable_targets_say_why():
+    far = ik_analytic.solve([0.5, 0.0, 0.2], 0.0)
+    assert not far.ok and far.reason.startswith("out of reach")
+    # reachable distance but behind the base with roll 0: the back branch needs roll -pi
+    blocked = ik_analytic.solve([-0.3, 0.0, 0.127], 0.0, 0.0)
+    assert not blocked.ok and blocked.reason.startswith("joint limits")
+    assert "wrist_roll" in blocked.reason
+    with pytest.raises(ValueError, match="no IK solution"):
+        far.closest_to(np.zeros(5))
+    with pytest.raises(ValueError, match="p must be"):
+        ik_analytic.solve([0.1, 0.2], 0.0)
+
+
+def test_stretched_arm_straight_up_is_reached_exactly():
+    # zero pose: tool 0.5403 m up, approach +z, i.e. pitch -pi/2 in the world convention
+    sol = ik_analytic.solve([0, 0, 0.5403], -np.pi / 2, 0.0)
+    assert sol.ok
+    np.testing.assert_allclose(sol.closest_to(np.zeros(5)), 0, atol=1e-7)
+
+
+def test_closed_form_jacobian_matches_pinocchio(kin):
+    jac = position_jacobian_batch(Q[:30])
+    for q, j in zip(Q[:30], jac):
+        np.testing.assert_allclose(j, kin.jacobian(q)[:3], atol=1e-12)
+
+
+def test_manipulability_and_dexterity_against_singular_values(kin):
+    w, d = manipulability_dexterity(Q[:30])
+    for q, wi, di in zip(Q[:30], w, d):
+        jv = kin.jacobian(q)[:3]
+        assert wi == pytest.approx(np.sqrt(np.linalg.det(jv @ jv.T)), rel=1e-9, abs=1e-15)
+        s = np.linalg.svd(jv, compute_uv=False)
+        assert di == pytest.approx(s[-1] / s[0], rel=1e-9)
+
+
+def test_singularity_measures(kin):
+    # elbow straight (q3 = 0): shoulder and elbow move the wrist point the same way
+    stretched = kin.singularity(np.array([0.3, 0.4, 0.0, 0.5, 0.1]))
+    assert stretched.near_singular and stretched.sigma_min < 1e-12
+    bent = kin.singularity(np.array([0.3, 0.4, 1.0, 0.5, 0.1]))
+    assert not bent.near_singular
+    # the task Jacobian is square: sqrt(det(J J^T)) = |det J|
+    jac = kin.task_jacobian(np.array([0.3, 0.4, 1.0, 0.5, 0.1]))
+    assert bent.sqrt_det_jjt == pytest.approx(abs(np.linalg.det(jac)), rel=1e-9)
+
+
+def test_numerical_ik_from_random_starts(kin):
+    rng = np.random.default_rng(7)
+    results = []
+    for _ in range(40):
+        target = kin.pose(kin.random_configuration(rng))
+        res = kin.solve_ik(target, q0=kin.random_configuration(rng), rng=rng)
+        results.append(res)
+        if res.success:
+            assert res.position_error < 1e-9 and res.rotation_error < 1e-9
+            assert np.all(res.q >= kin.lower) and np.all(res.q <= kin.upper)
+    assert sum(r.success for r in results) >= 39
+
+
+def test_numerical_ik_on_the_rail_model():
+    kin = ArmKinematics(load_arm_model(rail=True))
+    rng = np.random.default_rng(3)
+    q = kin.random_configuration(rng)
+    res = kin.solve_ik(kin.pose(q), rng=rng)
+    assert res.success and res.position_error < 1e-9
+
+
+def test_workspace_maps_and_extent():
+    ws = reachable_workspace(5000, seed=1)
+    reach = model.UPPER_ARM + model.FOREARM + model.WRIST_TO_TOOL
+    assert ws.max_reach_from_shoulder <= reach + 1e-12
+    assert ws.max_reach_from_shoulder > 0.95 * reach
+    m = workspace_map("xz", n=21)
+    assert 0 < m.reachable_fraction < 1
+    assert np.nanmax(m.dexterity) <= 1.0
+    # outside the reach sphere about the shoulder nothing is reachable
+    x, z = np.meshgrid(m.axis1, m.axis2)
+    outside = np.hypot(x, z - model.SHOULDER_HEIGHT) > reach + 1e-9
+    assert np.all(np.isnan(m.manipulability[outside]))
+    with pytest.raises(ValueError, match="plane"):
+        workspace_map("yz")
