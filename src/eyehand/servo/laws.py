@@ -1,0 +1,157 @@
+"""Control laws: IBVS, the two classical PBVS laws, adaptive gain, twist saturation.
+
+Every law returns the camera twist ``v_c = [vx, vy, vz, wx, wy, wz]`` (m/s, rad/s, camera
+frame) that makes the task error decay as ``de/dt = -λ e``.
+
+References
+----------
+F. Chaumette, S. Hutchinson, "Visual servo control, Part I: Basic approaches",
+IEEE Robotics & Automation Magazine 13(4), 2006. doi:10.1109/MRA.2006.250573
+ViSP ``vpAdaptiveGain``: λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from eyehand.servo.se3 import inv_pose, theta_u_from_matrix
+
+PBVS_LAWS = ("cd_T_c", "c_T_o")
+
+# Singular values below this fraction of the largest are treated as zero by `pinv_apply`.
+PINV_RCOND = 1e-6
+
+
+def pinv_apply(J, e) -> np.ndarray:
+    """``J⁺ e`` for a tall or square ``J`` ``(m, n)``, by the eigen-decomposition of ``JᵀJ``.
+
+    A Moore–Penrose pseudo-inverse that truncates singular values below
+    ``PINV_RCOND · σ_max``, so rank-deficient matrices (the mean interaction matrix at a
+    180° rotation about the optical axis) give the minimum-norm solution. For the
+    ``8×6`` matrices of four points it costs a third of ``numpy.linalg.pinv`` (no SVD
+    of the tall matrix).
+    """
+    J = np.asarray(J, dtype=float)
+    lam, V = np.linalg.eigh(J.T @ J)
+    keep = lam > (PINV_RCOND**2) * lam[-1]
+    Vk = V[:, keep]
+    return Vk @ ((Vk.T @ (J.T @ e)) / lam[keep])
+
+
+@dataclass(frozen=True)
+class AdaptiveGain:
+    """A gain that is high near convergence and low far from it (ViSP's ``vpAdaptiveGain``).
+
+    ``λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞`` with ``x`` the infinity norm of the
+    task error, as ViSP evaluates it.
+
+    Parameters
+    ----------
+    gain_at_zero : float
+        λ0, the gain when the error is zero (1/s).
+    gain_at_infinity : float
+        λ∞, the gain for very large errors (1/s).
+    slope_at_zero : float
+        λ'0, the slope of λ(x) at x = 0.
+    """
+
+    gain_at_zero: float
+    gain_at_infinity: float
+    slope_at_zero: float
+
+    def __post_init__(self):
+        if not (self.gain_at_zero > 0 and self.gain_at_infinity > 0):
+            raise ValueError(
+                f"adaptive gain: λ0 and λ∞ must be positive, got {self.gain_at_zero}, {self.gain_at_infinity}"
+            )
+        if self.slope_at_zero < 0:
+            raise ValueError(f"adaptive gain: slope at zero must be >= 0, got {self.slope_at_zero}")
+
+    def value(self, x: float) -> float:
+        a = self.gain_at_zero - self.gain_at_infinity
+        if abs(a) <= np.finfo(float).eps:
+            return self.gain_at_infinity
+        return a * math.exp(-self.slope_at_zero / a * x) + self.gain_at_infinity
+
+    def __call__(self, e) -> float:
+        return self.value(float(np.max(np.abs(e))) if np.size(e) else 0.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def gain_value(gain, e) -> float:
+    """λ for the error ``e``: ``gain`` itself if a number, ``gain(e)`` if adaptive."""
+    return float(gain(e)) if callable(gain) else float(gain)
+
+
+def saturate_twist(v, max_linear: float | None = None, max_angular: float | None = None) -> np.ndarray:
+    """Scale the whole twist so that ``|v[:3]| <= max_linear`` and ``|v[3:]| <= max_angular``.
+
+    Scaling all six components by one factor keeps the direction of motion, so the
+    task error still decays along the same path, only more slowly; clipping components
+    one by one would bend the path.
+    """
+    v = np.asarray(v, dtype=float)
+    k = 1.0
+    if max_linear is not None:
+        n = math.sqrt(float(v[:3] @ v[:3]))
+        if n > max_linear:
+            k = min(k, max_linear / n)
+    if max_angular is not None:
+        n = math.sqrt(float(v[3:] @ v[3:]))
+        if n > max_angular:
+            k = min(k, max_angular / n)
+    return v * k if k < 1.0 else v.copy()
+
+
+def ibvs_velocity(L_hat, e, gain) -> np.ndarray:
+    """IBVS camera twist ``v_c = −λ L̂⁺ e`` with ``e = s − s*``."""
+    return -gain_value(gain, e) * pinv_apply(L_hat, e)
+
+
+def pbvs_error(c_T_o, cd_T_o, law: str = "cd_T_c") -> np.ndarray:
+    """PBVS task error ``(6,)``: translation then θu.
+
+    ``cd_T_c`` law: ``e = (c*t_c, θu)`` from the pose of the current camera in the desired
+    camera frame, ``c*_T_c = c*_T_o · (c_T_o)⁻¹``. ``c_T_o`` law: ``e = (ct_o − c*t_o, θu)``,
+    with the same θu of ``c*_R_c``.
+    """
+    cd_T_c = cd_T_o @ inv_pose(c_T_o)
+    tu = theta_u_from_matrix(cd_T_c[:3, :3])
+    if law == "cd_T_c":
+        t = cd_T_c[:3, 3]
+    elif law == "c_T_o":
+        t = c_T_o[:3, 3] - cd_T_o[:3, 3]
+    else:
+        raise ValueError(f"PBVS law must be one of {PBVS_LAWS}, got {law!r}")
+    return np.concatenate([t, tu])
+
+
+def pbvs_velocity(c_T_o, cd_T_o, gain, law: str = "cd_T_c") -> tuple[np.ndarray, np.ndarray]:
+    """PBVS camera twist and task error.
+
+    ``cd_T_c``: ``v = −λ Rᵀ c*t_c``, ``ω = −λ θu`` (R = c*_R_c): the camera centre moves
+    on a straight line in 3-D. ``c_T_o``: ``v = −λ ((c*t_o − ct_o) + [ct_o]× θu)``,
+    ``ω = −λ θu``: the target origin moves on a straight line in the image.
+
+    Returns
+    -------
+    v_c : (6,) camera twist
+    e : (6,) task error, as :func:`pbvs_error`
+    """
+    c_T_o = np.asarray(c_T_o, dtype=float)
+    cd_T_o = np.asarray(cd_T_o, dtype=float)
+    e = pbvs_error(c_T_o, cd_T_o, law)
+    lam = gain_value(gain, e)
+    tu = e[3:]
+    if law == "cd_T_c":
+        R = cd_T_o[:3, :3] @ c_T_o[:3, :3].T
+        v = R.T @ e[:3]
+    else:
+        t = c_T_o[:3, 3]
+        v = -e[:3] + np.cross(t, tu)
+    return -lam * np.concatenate([v, tu]), e

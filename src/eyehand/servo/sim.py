@@ -1,0 +1,322 @@
+"""A free-flying camera servoing to a square tile: the IBVS and PBVS loops in simulation.
+
+The tile frame ``o`` is the world. The camera pose ``o_T_c`` is integrated with the SE(3)
+exponential of the commanded twist over ``dt``: ``o_T_c ← o_T_c · exp(v_c dt)`` (the
+twist is held constant during the period, as a velocity-controlled robot would).
+
+The image is either the exact projection of the tile's corners or a rendered 640×480
+view (:func:`eyehand.vision.render.render_plane`) in which the corners are detected
+(:func:`eyehand.vision.corners.detect_quad_corners`); in the rendered mode depths and
+PBVS poses come from solvePnP on the detected corners, never from the ground truth, and
+the desired features are detected in the rendered desired view (teach by showing).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from eyehand.servo.features import INTERACTIONS, estimate_interaction, features_from_points, point_features
+from eyehand.servo.laws import PBVS_LAWS, AdaptiveGain, ibvs_velocity, pbvs_error, pbvs_velocity, saturate_twist
+from eyehand.servo.pose import square_corners, tile_pose_from_corners
+from eyehand.servo.se3 import exp_twist, inv_pose, theta_u_from_matrix
+from eyehand.servo.visibility import check_visibility
+from eyehand.vision.camera import PinholeCamera
+from eyehand.vision.corners import detect_quad_corners
+from eyehand.vision.render import render_plane
+
+SCHEMA_VERSION = 1
+LAWS = ("ibvs", "pbvs")
+IMAGES = ("exact", "rendered")
+
+# The rendered tile: texture side in pixels, gray levels, and supersampling. Area
+# sampling (supersample=2) is what a real sensor does and what keeps the corner
+# detector unbiased.
+TEXTURE_PIXELS = 256
+TILE_GRAY, BACKGROUND_GRAY = 220, 40
+RENDER_SUPERSAMPLE = 2
+
+
+def default_camera() -> PinholeCamera:
+    """The 640×480 camera of the simulations: 60° horizontal field of view, no distortion."""
+    return PinholeCamera.from_fov(640, 480, 60.0)
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    """Everything that defines one servo run apart from the start and goal poses.
+
+    ``tol`` is on the squared feature error ``‖s − s*‖²`` (normalised coordinates) for
+    IBVS and on ``‖(t, θu)‖²`` (m², rad²) for PBVS. ``gain`` is λ in 1/s, used unless
+    ``adaptive`` is set. ``retreat_factor``: stop when the mean depth exceeds this many
+    times the larger of the start and goal depths (IBVS escaping to infinity).
+    """
+
+    law: str = "ibvs"
+    interaction: str = "current"
+    pbvs_law: str = "cd_T_c"
+    side: float = 0.1
+    gain: float = 1.0
+    adaptive: AdaptiveGain | None = None
+    dt: float = 0.05
+    tol: float = 1e-6
+    max_iter: int = 1000
+    image: str = "exact"
+    max_linear: float | None = None
+    max_angular: float | None = None
+    margin: float = 0.0
+    retreat_factor: float = 5.0
+    record: bool = True
+
+    def __post_init__(self):
+        checks = [
+            (self.law in LAWS, f"law must be one of {LAWS}, got {self.law!r}"),
+            (self.interaction in INTERACTIONS, f"interaction must be one of {INTERACTIONS}, got {self.interaction!r}"),
+            (self.pbvs_law in PBVS_LAWS, f"pbvs_law must be one of {PBVS_LAWS}, got {self.pbvs_law!r}"),
+            (self.image in IMAGES, f"image must be one of {IMAGES}, got {self.image!r}"),
+            (self.side > 0, f"side must be positive, got {self.side}"),
+            (self.gain > 0, f"gain must be positive, got {self.gain}"),
+            (self.dt > 0, f"dt must be positive, got {self.dt}"),
+            (self.tol > 0, f"tol must be positive, got {self.tol}"),
+            (self.max_iter >= 0, f"max_iter must be >= 0, got {self.max_iter}"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(msg)
+
+    @property
+    def gain_law(self):
+        return self.adaptive if self.adaptive is not None else self.gain
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["adaptive"] = self.adaptive.to_dict() if self.adaptive is not None else None
+        d.pop("record")
+        return d
+
+
+@dataclass(frozen=True)
+class ServoStep:
+    """One iteration: the measurement taken and the twist commanded after it."""
+
+    iteration: int
+    error: float
+    uv: tuple
+    velocity: tuple
+    o_t_c: tuple
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ServoResult:
+    """Outcome of a servo run. ``iterations`` counts the twists applied; ``final_error``
+    is the squared task error at the last measurement; ``first_velocity`` is the first
+    camera twist ``[vx, vy, vz, wx, wy, wz]`` (m/s, rad/s, camera frame)."""
+
+    converged: bool
+    iterations: int
+    final_error: float
+    first_velocity: tuple
+    stop_reason: str
+    warnings: tuple
+    config: ServoConfig
+    c_T_o_start: tuple
+    cd_T_o: tuple
+    uv_star: tuple
+    trajectory: tuple = field(repr=False, default=())
+
+    def to_dict(self) -> dict:
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "converged": self.converged,
+            "iterations": self.iterations,
+            "final_error": self.final_error,
+            "first_velocity": list(self.first_velocity),
+            "stop_reason": self.stop_reason,
+            "warnings": list(self.warnings),
+            "config": self.config.to_dict(),
+            "c_T_o_start": [list(r) for r in self.c_T_o_start],
+            "cd_T_o": [list(r) for r in self.cd_T_o],
+            "uv_star": [list(p) for p in self.uv_star],
+            "trajectory": [s.to_dict() for s in self.trajectory],
+        }
+
+
+def optical_axis_rotation_warning(c_T_o, cd_T_o) -> str:
+    """A warning when the goal is reached by a large rotation about the optical axis.
+
+    Near 180° about the optical axis, IBVS with the current interaction matrix drives
+    the camera straight back along the axis (the points converge to the image centre),
+    and the mean matrix gives a zero twist (the error lies in the null space of L̂⁺):
+    Chaumette's classic counter-examples. PBVS is unaffected.
+    """
+    tu = theta_u_from_matrix((cd_T_o @ inv_pose(c_T_o))[:3, :3])
+    angle = float(np.linalg.norm(tu))
+    if angle < math.radians(135.0) or abs(tu[2]) < 0.9 * angle:
+        return ""
+    return (
+        f"the goal is a {math.degrees(angle):.0f}° rotation about the optical axis: IBVS with the "
+        "current matrix retreats along the axis, the mean matrix stalls; use --law pbvs"
+    )
+
+
+def tile_texture(side: float = 0.1):
+    """Texture, metres per texture pixel and ``o_T_w`` of the rendered square tile."""
+    n = TEXTURE_PIXELS
+    texture = np.full((n, n), TILE_GRAY, dtype=np.uint8)
+    mpp = side / n
+    # Texture pixel (u, v) lies at wall point (u, v) * mpp; its square spans ±0.5 px, so
+    # the tile centre is at (n − 1)/2 px.
+    o_T_w = np.eye(4)
+    o_T_w[:2, 3] = -0.5 * (n - 1) * mpp
+    return texture, mpp, o_T_w
+
+
+class _Eye:
+    """What the loop sees: corner pixels and depths, exact or from a rendered image."""
+
+    def __init__(self, camera, config):
+        self.camera = camera
+        self.config = config
+        self.corners = square_corners(config.side)
+        self.prev = None
+        if config.image == "rendered":
+            self.texture, self.mpp, self.o_T_w = tile_texture(config.side)
+
+    def look(self, c_T_o):
+        """Return ``(uv (4, 2), Z (4,), reason)``; ``uv`` is None when nothing is seen."""
+        c_P = self.corners @ c_T_o[:3, :3].T + c_T_o[:3, 3]
+        if self.config.image == "exact":
+            return self.camera.project(c_P), c_P[:, 2], ""
+        Z_true = c_P[:, 2]
+        if not (Z_true > 0).all():
+            return None, Z_true, "tile behind the camera"
+        image = render_plane(self.texture, self.camera, c_T_o @ self.o_T_w, self.mpp,
+                             background=BACKGROUND_GRAY, supersample=RENDER_SUPERSAMPLE)
+        uv = detect_quad_corners(image, polarity="bright", near=None if self.prev is None else self.prev.mean(0))
+        if uv is None:
+            return None, None, "tile not detected in the rendered image (left the view or too small)"
+        if self.prev is not None:
+            # A square looks the same after a quarter turn: keep each corner's identity by
+            # the cyclic order closest to the last frame.
+            shifts = [np.roll(uv, k, axis=0) for k in range(4)]
+            uv = min(shifts, key=lambda u: float(np.sum((u - self.prev) ** 2)))
+        self.prev = uv
+        c_T_o_est = tile_pose_from_corners(self.camera, uv, self.config.side)
+        return uv, (self.corners @ c_T_o_est[:3, :3].T + c_T_o_est[:3, 3])[:, 2], ""
+
+
+def run_servo(c_T_o_start, cd_T_o, config: ServoConfig = ServoConfig(), camera: PinholeCamera | None = None,
+              progress=None) -> ServoResult:
+    """Servo a free-flying camera from ``c_T_o_start`` until the tile is seen as from ``cd_T_o``.
+
+    Parameters
+    ----------
+    c_T_o_start : (4, 4) array
+        The tile's pose in the camera frame at the start.
+    cd_T_o : (4, 4) array
+        The tile's pose in the desired camera frame (the goal view).
+    config : ServoConfig
+    camera : PinholeCamera, optional
+        Default :func:`default_camera`.
+    progress : callable, optional
+        Called with each :class:`ServoStep`.
+
+    Returns
+    -------
+    ServoResult
+    """
+    camera = camera or default_camera()
+    c_T_o = np.array(c_T_o_start, dtype=float)
+    cd_T_o = np.array(cd_T_o, dtype=float)
+    if c_T_o.shape != (4, 4) or cd_T_o.shape != (4, 4):
+        raise ValueError("c_T_o_start and cd_T_o must be 4x4 poses")
+    warnings = []
+    w = optical_axis_rotation_warning(c_T_o, cd_T_o)
+    if w:
+        warnings.append(w)
+
+    goal_eye = _Eye(camera, config)
+    uv_star, Z_star, reason = goal_eye.look(cd_T_o)
+    vis = check_visibility(uv_star, Z_star, camera.width, camera.height) if uv_star is not None else None
+    if uv_star is None or not vis.ok:
+        raise ValueError(f"the goal view does not show the whole tile: {reason or vis.reason}")
+    s_star = point_features(camera, uv_star)
+    if config.law == "pbvs" and config.image == "rendered":
+        cd_T_o_used = tile_pose_from_corners(camera, uv_star, config.side)
+    else:
+        cd_T_o_used = cd_T_o
+
+    eye = _Eye(camera, config)
+    o_T_c = inv_pose(c_T_o)
+    depth_limit = config.retreat_factor * max(c_T_o[2, 3], cd_T_o[2, 3])
+    trajectory, first_v = [], None
+    converged, stop_reason, err, k = False, "", math.inf, 0
+    gain = config.gain_law
+    for k in range(config.max_iter + 1):
+        c_T_o = inv_pose(o_T_c)
+        uv, Z, reason = eye.look(c_T_o)
+        if uv is None:
+            stop_reason = f"stopped: {reason}"
+            break
+        vis = check_visibility(uv, Z, camera.width, camera.height, config.margin)
+        if not vis.ok:
+            stop_reason = f"stopped: {vis.reason}"
+            break
+        if float(np.mean(Z)) > depth_limit:
+            stop_reason = (f"stopped: camera retreating (mean depth {np.mean(Z):.2f} m > "
+                           f"{config.retreat_factor:g} x the start/goal depth)")
+            break
+        s = point_features(camera, uv)
+        if config.law == "ibvs":
+            e = s - s_star
+            err = float(e @ e)
+        else:
+            # The pose always comes from the corners (solvePnP), as on a real camera.
+            c_T_o_meas = tile_pose_from_corners(camera, uv, config.side)
+            e = pbvs_error(c_T_o_meas, cd_T_o_used, config.pbvs_law)
+            err = float(e @ e)
+        if err < config.tol:
+            converged, stop_reason = True, "converged"
+            v = np.zeros(6)
+        elif k == config.max_iter:
+            stop_reason = f"stopped: reached max-iter {config.max_iter}"
+            v = np.zeros(6)
+        elif config.law == "ibvs":
+            L_hat = estimate_interaction(config.interaction, s, Z, s_star, Z_star)
+            v = ibvs_velocity(L_hat, e, gain)
+        else:
+            v, _ = pbvs_velocity(c_T_o_meas, cd_T_o_used, gain, config.pbvs_law)
+        if not converged and k < config.max_iter:
+            v = saturate_twist(v, config.max_linear, config.max_angular)
+            if first_v is None:
+                first_v = v
+            if not np.any(np.abs(v) > 1e-12):
+                stop_reason = "stopped: stalled (zero twist with a non-zero error)"
+        if config.record or progress is not None:
+            step = ServoStep(k, err, tuple(map(tuple, uv.tolist())), tuple(v.tolist()), tuple(o_T_c[:3, 3].tolist()))
+            if config.record:
+                trajectory.append(step)
+            if progress is not None:
+                progress(step)
+        if converged or k == config.max_iter or stop_reason:
+            break
+        o_T_c = o_T_c @ exp_twist(v * config.dt)
+    iterations = k
+    return ServoResult(
+        converged=converged,
+        iterations=iterations,
+        final_error=err,
+        first_velocity=tuple((first_v if first_v is not None else np.zeros(6)).tolist()),
+        stop_reason=stop_reason,
+        warnings=tuple(warnings),
+        config=config,
+        c_T_o_start=tuple(map(tuple, np.asarray(c_T_o_start, dtype=float).tolist())),
+        cd_T_o=tuple(map(tuple, cd_T_o.tolist())),
+        uv_star=tuple(map(tuple, uv_star.tolist())),
+        trajectory=tuple(trajectory),
+    )
