@@ -3,6 +3,7 @@
 Images are ``(H, W)`` uint8 gray or ``(H, W, 3)`` uint8 BGR (OpenCV order). See docs/vision.md.
 """
 
+from eyehand.vision.blobs import Blob, color_blobs, find_blobs, hsv_mask
 from eyehand.vision.camera import PinholeCamera
 from eyehand.vision.color import check_image, to_bgr, to_gray
 from eyehand.vision.edges import (
@@ -20,6 +21,10 @@ from eyehand.vision.metrics import mse, psnr
 from eyehand.vision.render import render_plane, wall_to_image_homography
 
 __all__ = [
+    "Blob",
+    "color_blobs",
+    "find_blobs",
+    "hsv_mask",
     "EDGE_METHODS",
     "canny",
     "canny_thresholds",
