@@ -18,9 +18,31 @@ from eyehand.vision.edges import (
 from eyehand.vision.hough import hough_circles, hough_lines, hough_lines_p
 from eyehand.vision.io import ImageError, decode_image, load_image
 from eyehand.vision.metrics import mse, psnr
+from eyehand.vision.morphology import (
+    black_tophat,
+    closing,
+    dilation,
+    disk,
+    erosion,
+    fill_holes,
+    opening,
+    remove_small_objects,
+    skeletonize,
+    white_tophat,
+)
 from eyehand.vision.render import render_plane, wall_to_image_homography
 
 __all__ = [
+    "black_tophat",
+    "closing",
+    "dilation",
+    "disk",
+    "erosion",
+    "fill_holes",
+    "opening",
+    "remove_small_objects",
+    "skeletonize",
+    "white_tophat",
     "Blob",
     "color_blobs",
     "find_blobs",
