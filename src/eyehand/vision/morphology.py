@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import skimage.morphology
 
 from eyehand.vision.color import check_image
 
@@ -153,7 +152,11 @@ def skeletonize(mask) -> np.ndarray:
     .. [1] T. Y. Zhang and C. Y. Suen, "A fast parallel algorithm for thinning digital
        patterns", Comm. ACM 27(3), 1984. doi:10.1145/357994.358023
     """
-    return skimage.morphology.skeletonize(_mask(mask) != 0)
+    # Imported here: scikit-image's morphology pulls in SciPy (~0.9 s), which every
+    # `import eyehand.vision` (CLI start-up, each pool worker) would otherwise pay.
+    from skimage.morphology import skeletonize as _skeletonize
+
+    return _skeletonize(_mask(mask) != 0)
 
 
 def remove_small_objects(mask, min_size: int, *, connectivity: int = 8) -> np.ndarray:
