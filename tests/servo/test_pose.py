@@ -32,3 +32,11 @@ def test_bad_input():
         tile_pose_from_corners(CAM, np.zeros((3, 2)), 0.1)
     with pytest.raises(ValueError, match="side"):
         tile_pose_from_corners(CAM, np.zeros((4, 2)), 0.0)
+
+
+def test_exactly_fronto_parallel_view_that_makes_ippe_return_nan():
+    # Found in a PBVS run: OpenCV's IPPE and IPPE_SQUARE both return NaN for these corners.
+    c_T_o = np.eye(4)
+    c_T_o[:3, 3] = [0.03531, 0.0, 0.3]
+    uv = CAM.project(square_corners(0.1) + c_T_o[:3, 3])
+    np.testing.assert_allclose(tile_pose_from_corners(CAM, uv, 0.1), c_T_o, atol=1e-9)

@@ -36,9 +36,13 @@ def pinv_apply(J, e) -> np.ndarray:
     """
     J = np.asarray(J, dtype=float)
     lam, V = np.linalg.eigh(J.T @ J)
-    keep = lam > (PINV_RCOND**2) * lam[-1]
+    b = J.T @ e
+    thr = (PINV_RCOND**2) * lam[-1]
+    if lam[0] > thr:  # full column rank, the usual case: no masking needed
+        return V @ ((b @ V) / lam)
+    keep = lam > thr
     Vk = V[:, keep]
-    return Vk @ ((Vk.T @ (J.T @ e)) / lam[keep])
+    return Vk @ ((b @ Vk) / lam[keep])
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,8 @@ class ServoConfig:
     IBVS and on ``‖(t, θu)‖²`` (m², rad²) for PBVS. ``gain`` is λ in 1/s, used unless
     ``adaptive`` is set. ``retreat_factor``: stop when the mean depth exceeds this many
     times the larger of the start and goal depths (IBVS escaping to infinity).
+    ``pose_refine``: Gauss–Newton steps after solvePnP (see
+    :func:`eyehand.servo.pose.tile_pose_from_corners`).
     """
 
     law: str = "ibvs"
@@ -68,6 +70,7 @@ class ServoConfig:
     max_angular: float | None = None
     margin: float = 0.0
     retreat_factor: float = 5.0
+    pose_refine: int = 1
     record: bool = True
 
     def __post_init__(self):
@@ -206,7 +209,7 @@ class _Eye:
             shifts = [np.roll(uv, k, axis=0) for k in range(4)]
             uv = min(shifts, key=lambda u: float(np.sum((u - self.prev) ** 2)))
         self.prev = uv
-        c_T_o_est = tile_pose_from_corners(self.camera, uv, self.config.side)
+        c_T_o_est = tile_pose_from_corners(self.camera, uv, self.config.side, refine=self.config.pose_refine)
         return uv, (self.corners @ c_T_o_est[:3, :3].T + c_T_o_est[:3, 3])[:, 2], ""
 
 
@@ -247,7 +250,7 @@ def run_servo(c_T_o_start, cd_T_o, config: ServoConfig = ServoConfig(), camera: 
         raise ValueError(f"the goal view does not show the whole tile: {reason or vis.reason}")
     s_star = point_features(camera, uv_star)
     if config.law == "pbvs" and config.image == "rendered":
-        cd_T_o_used = tile_pose_from_corners(camera, uv_star, config.side)
+        cd_T_o_used = tile_pose_from_corners(camera, uv_star, config.side, refine=config.pose_refine)
     else:
         cd_T_o_used = cd_T_o
 
@@ -277,7 +280,7 @@ def run_servo(c_T_o_start, cd_T_o, config: ServoConfig = ServoConfig(), camera: 
             err = float(e @ e)
         else:
             # The pose always comes from the corners (solvePnP), as on a real camera.
-            c_T_o_meas = tile_pose_from_corners(camera, uv, config.side)
+            c_T_o_meas = tile_pose_from_corners(camera, uv, config.side, refine=config.pose_refine)
             e = pbvs_error(c_T_o_meas, cd_T_o_used, config.pbvs_law)
             err = float(e @ e)
         if err < config.tol:
