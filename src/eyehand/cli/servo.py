@@ -1,8 +1,139 @@
-"""``eyehand servo``: placeholder until the group is built."""
+"""``eyehand servo``: visual servoing of a free-flying camera (``sim``) and of the arm's
+wrist camera (``arm``).
+
+Units at this edge: metres and degrees (θu) on the command line, SI inside.
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import sys
+
+DEFAULT_START = "0.05,-0.03,0.45,5,-5,20"
+DEFAULT_GOAL = "0,0,0.3,0,0,0"
+
+
+def _pose(text: str):
+    """``X,Y,Z,RX,RY,RZ`` (m, θu in degrees) -> c_T_o."""
+    from eyehand.servo.se3 import pose_from_translation_theta_u
+
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z,RX,RY,RZ numbers, got {text!r}") from None
+    if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected 6 finite numbers X,Y,Z,RX,RY,RZ, got {text!r}")
+    return pose_from_translation_theta_u(vals[:3], [math.radians(v) for v in vals[3:]])
+
+
+def _target(text: str) -> float:
+    kind, _, side = text.partition(":")
+    try:
+        value = float(side)
+    except ValueError:
+        value = float("nan")
+    if kind != "square" or not value > 0 or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected square:SIDE with SIDE in metres > 0, got {text!r}")
+    return value
+
+
+def _adaptive(text: str):
+    from eyehand.servo.laws import AdaptiveGain
+
+    try:
+        l0, linf, slope = (float(v) for v in text.split(","))
+        return AdaptiveGain(l0, linf, slope)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected L0,LINF,SLOPE (positive gains, slope >= 0), got {text!r}: {exc}") from None
+
+
+def _positive(kind):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+        return v
+
+    return parse
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("servo", help="servo commands")
-    parser.set_defaults(func=lambda args: parser.print_help() or 2)
+    parser = subparsers.add_parser("servo", help="visual servoing (IBVS, PBVS)")
+    sub = parser.add_subparsers(dest="servo_command", metavar="COMMAND")
+    sub.required = True
+
+    sim = sub.add_parser(
+        "sim", help="servo a free-flying camera to a square tile",
+        description="Servo a free-flying camera until it sees the tile as from the goal pose. "
+        "Poses are the tile's pose in the camera frame, c_T_o: X,Y,Z in metres, θu in degrees.",
+    )
+    sim.add_argument("--law", choices=("ibvs", "pbvs"), default="ibvs")
+    sim.add_argument("--interaction", choices=("current", "desired", "mean"), default="current",
+                     help="IBVS interaction-matrix estimate (default current)")
+    sim.add_argument("--pbvs-law", choices=("cd_T_c", "c_T_o"), default="cd_T_c",
+                     help="PBVS error: on c*_T_c (straight camera path) or on c_T_o (straight image path)")
+    sim.add_argument("--start", type=_pose, default=DEFAULT_START, metavar="X,Y,Z,RX,RY,RZ",
+                     help=f"c_T_o at the start (default {DEFAULT_START})")
+    sim.add_argument("--goal", type=_pose, default=DEFAULT_GOAL, metavar="X,Y,Z,RX,RY,RZ",
+                     help=f"c*_T_o, the goal view (default {DEFAULT_GOAL})")
+    sim.add_argument("--target", type=_target, default=0.1, metavar="square:SIDE",
+                     help="the tile: square:SIDE, SIDE in metres (default square:0.1)")
+    sim.add_argument("--gain", type=_positive(float), default=1.0, help="λ in 1/s (default 1)")
+    sim.add_argument("--adaptive", type=_adaptive, default=None, metavar="L0,LINF,SLOPE",
+                     help="adaptive gain λ(‖e‖∞) as ViSP's vpAdaptiveGain; overrides --gain")
+    sim.add_argument("--dt", type=_positive(float), default=0.05, help="control period in s (default 0.05)")
+    sim.add_argument("--tol", type=_positive(float), default=1e-6,
+                     help="stop when ‖s − s*‖² (IBVS) or ‖(t, θu)‖² (PBVS) is below (default 1e-6)")
+    sim.add_argument("--max-iter", type=_positive(int), default=1000)
+    sim.add_argument("--image", choices=("exact", "rendered"), default="exact",
+                     help="exact projection, or corners detected in a rendered 640x480 image")
+    sim.add_argument("--out", default=None, metavar="DIR",
+                     help="write features.png, error.png, camera_path.png here")
+    sim.add_argument("--json", action="store_true", help="print the result as JSON")
+    sim.set_defaults(func=_run_sim)
+
+    arm = sub.add_parser("arm", help="servo the arm's wrist camera to a tile of a rendered wall")
+    from eyehand.cli import servo_arm
+
+    servo_arm.add_arguments(arm)
+    arm.set_defaults(func=servo_arm.run)
+
+
+def _run_sim(args) -> int:
+    from eyehand.servo.sim import ServoConfig, run_servo
+
+    try:
+        config = ServoConfig(
+            law=args.law, interaction=args.interaction, pbvs_law=args.pbvs_law, side=args.target,
+            gain=args.gain, adaptive=args.adaptive, dt=args.dt, tol=args.tol, max_iter=args.max_iter,
+            image=args.image,
+        )
+        result = run_servo(args.start, args.goal, config)
+    except ValueError as exc:
+        print(f"eyehand servo sim: {exc}", file=sys.stderr)
+        return 2
+    for w in result.warnings:
+        print(f"eyehand servo sim: warning: {w}", file=sys.stderr)
+    plots = []
+    if args.out:
+        from eyehand.servo.plots import plot_servo_result
+
+        plots = [str(p) for p in plot_servo_result(result, args.out)]
+    if args.json:
+        d = result.to_dict()
+        d["plots"] = plots
+        print(json.dumps(d))
+    else:
+        v = ", ".join(f"{x:+.4f}" for x in result.first_velocity)
+        print(f"{args.law.upper()} ({args.interaction if args.law == 'ibvs' else args.pbvs_law}, {args.image} image): "
+              f"{'converged' if result.converged else 'did not converge'} after {result.iterations} iterations")
+        print(f"  final squared error {result.final_error:.3e} (tol {args.tol:g}); {result.stop_reason}")
+        print(f"  first twist [vx vy vz wx wy wz] = [{v}] m/s, rad/s")
+        for p in plots:
+            print(f"  wrote {p}")
+    return 0 if result.converged else 1

@@ -1,0 +1,48 @@
+import json
+
+import numpy as np
+import pytest
+
+from eyehand.cli.main import main
+
+
+def run(capsys, *argv):
+    rc = main(["servo", "sim", *argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_json_report(capsys, tmp_path):
+    rc, out, _ = run(capsys, "--law", "ibvs", "--start", "0.04,-0.02,0.3,0,0,0", "--gain", "2", "--dt", "0.05",
+                     "--json", "--out", str(tmp_path))
+    d = json.loads(out)
+    assert rc == 0 and d["converged"] and d["final_error"] < 1e-6
+    assert len(d["trajectory"]) == d["iterations"] + 1
+    # A pure sideways offset: the camera must translate by (0.04, −0.02, 0) m to centre the
+    # tile, e lies in the range of L, so v = −λ L⁺ e is λ = 2 times that translation.
+    np.testing.assert_allclose(d["first_velocity"], [0.08, -0.04, 0, 0, 0, 0], atol=1e-9)
+    assert {p.split("/")[-1] for p in d["plots"]} == {"features.png", "error.png", "camera_path.png"}
+    assert all((tmp_path / n).stat().st_size > 1000 for n in ("features.png", "error.png", "camera_path.png"))
+
+
+def test_warns_about_180_degrees(capsys):
+    rc, out, err = run(capsys, "--start", "0,0,0.3,0,0,180", "--interaction", "mean")
+    assert rc == 1 and "warning" in err and "optical axis" in err and "stalled" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--start", "1,2,3"], "--start"),
+    (["--target", "circle:0.1"], "--target"),
+    (["--adaptive", "1,x,3"], "--adaptive"),
+    (["--gain", "-1"], "--gain"),
+    (["--law", "vvs"], "--law"),
+])
+def test_bad_input_is_a_usage_error(capsys, argv, message):
+    with pytest.raises(SystemExit) as exc:
+        main(["servo", "sim", *argv])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_invisible_goal(capsys):
+    rc, _, err = run(capsys, "--goal", "0,0,-0.3,0,0,0")
+    assert rc == 2 and "goal view" in err and "Traceback" not in err
