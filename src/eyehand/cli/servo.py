@@ -98,10 +98,9 @@ def register(subparsers) -> None:
     sim.set_defaults(func=_run_sim)
 
     arm = sub.add_parser("arm", help="servo the arm's wrist camera to a tile of a rendered wall")
-    from eyehand.cli import servo_arm
-
-    servo_arm.add_arguments(arm)
-    arm.set_defaults(func=servo_arm.run)
+    arm.add_argument("--backend", choices=("kinematic", "pybullet"), default="kinematic")
+    arm.add_argument("--json", action="store_true", help="print the result as JSON")
+    arm.set_defaults(func=_run_arm)
 
 
 def _run_sim(args) -> int:
@@ -137,3 +136,8 @@ def _run_sim(args) -> int:
         for p in plots:
             print(f"  wrote {p}")
     return 0 if result.converged else 1
+
+
+def _run_arm(args) -> int:
+    print("eyehand servo arm: not available yet", file=sys.stderr)
+    return 2
