@@ -98,12 +98,13 @@ def hsv_mask(bgr, lower, upper, *, hsv=None) -> np.ndarray:
 
 
 def _hsv_bound(bound, name) -> tuple[int, int, int]:
-    b = np.asarray(bound, dtype=float).ravel()
-    if b.shape != (3,) or not np.all(np.isfinite(b)):
-        raise ValueError(f"{name} must be 3 numbers (h, s, v), got {bound!r}")
-    if not (0 <= b[0] <= 179 and 0 <= b[1] <= 255 and 0 <= b[2] <= 255):
+    try:
+        h, s, v = (float(x) for x in bound)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be 3 numbers (h, s, v), got {bound!r}") from None
+    if not (0 <= h <= 179 and 0 <= s <= 255 and 0 <= v <= 255):  # also rejects NaN
         raise ValueError(f"{name} must have h in 0-179 and s, v in 0-255 (OpenCV units), got {bound!r}")
-    return int(round(b[0])), int(round(b[1])), int(round(b[2]))
+    return int(round(h)), int(round(s)), int(round(v))
 
 
 def find_blobs(mask, min_area: float = 1.0, max_area: float = math.inf, min_circularity: float = 0.0) -> list[Blob]:

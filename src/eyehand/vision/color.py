@@ -49,13 +49,14 @@ def check_image(
     """
     if image is None or isinstance(image, (str, bytes)):
         raise TypeError(f"{name} must be a numpy array, got {type(image).__name__}")
-    arr = np.asarray(image)
-    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == np.bool_) or np.issubdtype(arr.dtype, np.complexfloating):
+    arr = image if isinstance(image, np.ndarray) else np.asarray(image)
+    # dtype.kind: b bool, i signed, u unsigned, f float (cheap enough for per-frame calls).
+    if arr.dtype.kind not in "biuf":
         raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
     if dtype is not None:
-        allowed = tuple(np.dtype(d) for d in (dtype if isinstance(dtype, (tuple, list)) else (dtype,)))
-        if arr.dtype not in allowed:
-            names = " or ".join(str(d) for d in allowed)
+        allowed = dtype if isinstance(dtype, (tuple, list)) else (dtype,)
+        if not any(arr.dtype == d for d in allowed):
+            names = " or ".join(str(np.dtype(d)) for d in allowed)
             raise TypeError(f"{name} must have dtype {names}, got {arr.dtype}")
     ndims = (ndim,) if isinstance(ndim, int) else tuple(ndim)
     if arr.ndim not in ndims:
