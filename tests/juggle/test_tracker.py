@@ -46,13 +46,17 @@ def test_centre_and_radius_at_8px_blur(calibrated):
 
 def test_depth_from_radius(calibrated):
     cam, _ = overhead_camera()
-    img, truth = blurred_ball_frame(300, 250, 12.0, 0.0, seed=3)
-    d = detect_balls(img, calibrated, camera=cam)[0]
+    rng = np.random.default_rng(3)
+    rel = []
+    for i in range(10):
+        img, truth = blurred_ball_frame(rng.uniform(100, 500), rng.uniform(100, 380), 12.0, 0.0, seed=i)
+        d = detect_balls(img, calibrated, camera=cam)[0]
+        assert d.c_P[2] == pytest.approx(d.depth)
+        rel.append(d.depth / truth["depth"] - 1)
     # Z = f R / r. The capsule solution amplifies the enclosing circle's pixelisation
-    # (~0.2 px for contour pixel centres) by |dr/dR_e| = 4 / (4 - 2(4 - π)) = 1.75 at L = 0,
-    # so ~0.35 px of r, i.e. 3 % of Z at r = 12 px, per frame (the flight filter averages it)
-    assert d.depth == pytest.approx(truth["depth"], rel=0.035)
-    assert d.c_P[2] == pytest.approx(d.depth)
+    # (std 0.02-0.03 px at sub-pixel centres) by |dr/dR_e| = 4 / (4 - 2(4 - π)) = 1.75 at
+    # L = 0; a ball centred exactly on a pixel centre is the worst case (~0.3 px, 2.5 %).
+    assert abs(np.mean(rel)) < 0.01 and np.max(np.abs(rel)) < 0.03
 
 
 def test_clutter_is_rejected():
