@@ -100,6 +100,19 @@ def test_truncated_png_is_refused(tmp_path, keep):
     assert "truncated PNG" in _reason(_write(tmp_path, "cut.png", data[:cut]))
 
 
+@pytest.mark.parametrize("ext", [".tif", ".bmp", ".webp", ".jp2"])
+def test_other_formats_load_and_refuse_truncation_quietly(tmp_path, ext, capfd):
+    img = _texture(64, 80)
+    ok, buf = cv2.imencode(ext, img)
+    data = buf.tobytes()
+    np.testing.assert_array_equal(load_image(_write(tmp_path, "a" + ext, data)), cv2.imdecode(buf, cv2.IMREAD_COLOR))
+    capfd.readouterr()
+    for keep in (0.5, 0.95):
+        reason = _reason(_write(tmp_path, "cut" + ext, data[: int(len(data) * keep)]))
+        assert "truncated or corrupt" in reason
+    assert capfd.readouterr().err == ""  # decoder complaints become the reason, not stderr noise
+
+
 def test_jpeg_with_data_after_eoi_loads(tmp_path):
     # Some cameras append data after the end-of-image marker; it is not truncation.
     img = _texture()

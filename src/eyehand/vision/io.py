@@ -58,6 +58,17 @@ _JPEG_MARKER = re.compile(rb"\xff[^\x00\xd0-\xd7\xff]")
 # Start-of-frame markers carry the image size (0xC4 DHT, 0xC8 JPG, 0xCC DAC are not frames).
 _JPEG_SOF = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
 _EXIF_ORIENTATION = 0x0112
+# Signatures of other formats, to tell "truncated or corrupt TIFF" from "not an image"
+# when Pillow cannot read a header.
+_MAGIC = (
+    (b"II*\x00", "TIFF"),
+    (b"MM\x00*", "TIFF"),
+    (b"BM", "BMP"),
+    (b"GIF87a", "GIF"),
+    (b"GIF89a", "GIF"),
+    (b"\x00\x00\x00\x0cjP  \r\n\x87\n", "JPEG 2000"),
+    (b"\xff\x4f\xff\x51", "JPEG 2000"),
+)
 
 
 class ImageError(ValueError):
@@ -319,7 +330,8 @@ def _probe_with_pillow(data: bytes, name: str, max_pixels: int):
     """Identify another format from its header (Pillow's open is lazy: no pixels decoded)."""
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            # Pillow warns about large images and damaged EXIF; we report, not warn.
+            warnings.simplefilter("ignore")
             with Image.open(_io.BytesIO(data)) as im:
                 width, height = im.size
                 exif = im.getexif()
@@ -332,16 +344,35 @@ def _probe_with_pillow(data: bytes, name: str, max_pixels: int):
             f"(possible decompression bomb; limit max_pixels = {max_pixels / 1e6:g} MP)",
         ) from None
     except UnidentifiedImageError:
+        fmt = _format_from_magic(data)
+        if fmt:
+            raise ImageError(name, f"truncated or corrupt {fmt} (header unreadable)") from None
         raise ImageError(name, "not an image (unrecognised file format)") from None
     except (OSError, SyntaxError, ValueError) as err:
-        raise ImageError(name, f"corrupt image header: {err}") from None
+        fmt = _format_from_magic(data) or "image"
+        raise ImageError(name, f"truncated or corrupt {fmt} ({err})") from None
+
+
+def _format_from_magic(data: bytes):
+    if data[:4] == b"RIFF" and data[8:12] == b"WEBP":
+        return "WebP"
+    for magic, fmt in _MAGIC:
+        if data.startswith(magic):
+            return fmt
+    return None
 
 
 def _cv2_decode(buf: np.ndarray, flags: int):
+    # OpenCV logs decoder failures to stderr; the caller turns them into an ImageError,
+    # so silence its logger for the call (libjpeg's own warnings bypass it).
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     try:
         return cv2.imdecode(buf, flags)
     except cv2.error:
         return None
+    finally:
+        cv2.utils.logging.setLogLevel(level)
 
 
 def _decode_with_pillow(data: bytes, name: str, fmt: str) -> np.ndarray:
