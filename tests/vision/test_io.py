@@ -113,6 +113,29 @@ def test_other_formats_load_and_refuse_truncation_quietly(tmp_path, ext, capfd):
     assert capfd.readouterr().err == ""  # decoder complaints become the reason, not stderr noise
 
 
+def _progressive_jpeg(img):
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(img[:, :, ::-1])).save(buf, "JPEG", quality=90, progressive=True)
+    return buf.getvalue()
+
+
+def _restart_jpeg(img):
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_RST_INTERVAL, 4])
+    return buf.tobytes()
+
+
+@pytest.mark.parametrize("encode", [_progressive_jpeg, _restart_jpeg], ids=["progressive", "restart-markers"])
+def test_multi_scan_and_restart_jpegs(tmp_path, encode):
+    # Progressive files have several scans with tables between them; restart markers
+    # (FFD0-FFD7) sit inside the scan data. Neither may be mistaken for the end.
+    data = encode(_texture(240, 320))
+    assert data.count(b"\xff\xda") > 1 or any(bytes([0xFF, 0xD0 + k]) in data for k in range(8))
+    p = _write(tmp_path, "a.jpg", data)
+    np.testing.assert_array_equal(load_image(p), cv2.imread(str(p), cv2.IMREAD_COLOR))
+    for keep in (0.3, 0.7, 0.98):
+        assert "truncated JPEG" in _reason(_write(tmp_path, "cut.jpg", data[: int(len(data) * keep)]))
+
+
 def test_jpeg_with_data_after_eoi_loads(tmp_path):
     # Some cameras append data after the end-of-image marker; it is not truncation.
     img = _texture()
