@@ -1,0 +1,413 @@
+"""The tile lattice of a photographed wall: grout lines to a wall-to-image homography.
+
+Coarse: Canny edges and the standard Hough transform on a reduced image give candidate
+lines, clustered into two families by angle (doubled-angle k-means, so θ and θ + π agree).
+In each family the two edges of a grout band merge into one line, and lines get integer
+lattice indices by walking out from the image centre with a spacing that may change
+smoothly (perspective). Intersections of the indexed lines give a first homography from
+lattice coordinates ``(i, j)`` — column line i, row line j — to the image.
+
+Fine: every grout line is re-measured at full resolution from intensity profiles across
+it (centre and width at half contrast, sub-pixel), refitted, and the homography is
+re-estimated from the intersections of the refined lines. Tile faces are the lattice
+cells shrunk by half the measured grout width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from eyehand.vision.edges import canny
+from eyehand.vision.hough import hough_lines
+
+
+class GridNotFound(ValueError):
+    """No tile lattice could be fitted; the message says why."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    row: int
+    col: int
+    corners: np.ndarray  # (4, 2) face corners in image px: TL, TR, BR, BL
+    partial: bool
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A fitted tile lattice.
+
+    ``image_from_lattice`` maps lattice points ``(i, j, 1)`` to image pixels; grout line
+    centres are at integer ``i`` (columns) and ``j`` (rows), within ``i_range`` and
+    ``j_range`` (inclusive). ``grout_half`` is half the grout width in lattice units
+    ``(across column lines, across row lines)``.
+    """
+
+    image_from_lattice: np.ndarray
+    i_range: tuple[int, int]
+    j_range: tuple[int, int]
+    grout_half: tuple[float, float]
+    light_grout: bool
+    residual_px: float
+    image_size: tuple[int, int]  # (width, height)
+
+    def to_image(self, lattice_pts) -> np.ndarray:
+        p = np.column_stack([np.asarray(lattice_pts, float), np.ones(len(lattice_pts))])
+        q = p @ self.image_from_lattice.T
+        return q[:, :2] / q[:, 2:]
+
+    def cells(self, min_visible_fraction: float = 0.05) -> list[Cell]:
+        """Every tile face that shows in the image, rows top to bottom, cols left to right.
+
+        Cells one step outside the outermost grout lines are included when enough of
+        them is visible; a face with any corner outside the image is ``partial``.
+        """
+        W, H = self.image_size
+        frame = np.float32([[0, 0], [W - 1, 0], [W - 1, H - 1], [0, H - 1]])
+        hx, hy = self.grout_half
+        out = []
+        i0, i1 = self.i_range
+        j0, j1 = self.j_range
+        for j in range(j0 - 1, j1 + 1):
+            for i in range(i0 - 1, i1 + 1):
+                lat = np.array([[i + hx, j + hy], [i + 1 - hx, j + hy], [i + 1 - hx, j + 1 - hy], [i + hx, j + 1 - hy]])
+                c = self.to_image(lat)
+                if not np.isfinite(c).all():
+                    continue
+                area = abs(cv2.contourArea(c.astype(np.float32)))
+                if area < 1:
+                    continue
+                inter = cv2.intersectConvexConvex(c.astype(np.float32), frame)[0]
+                if inter / area < min_visible_fraction:
+                    continue
+                inside = (c[:, 0] >= -0.5) & (c[:, 0] <= W - 0.5) & (c[:, 1] >= -0.5) & (c[:, 1] <= H - 0.5)
+                out.append((j, i, c, not inside.all()))
+        if not out:
+            return []
+        jmin = min(o[0] for o in out)
+        imin = min(o[1] for o in out)
+        return [Cell(j - jmin, i - imin, c, p) for j, i, c, p in out]
+
+
+def _line_from_rho_theta(rho, theta) -> np.ndarray:
+    return np.array([np.cos(theta), np.sin(theta), -rho])
+
+
+def _families(lines: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Split (N, 2) [rho, theta] lines into the two directions of the lattice."""
+    if len(lines) < 4:
+        return None
+    doubled = np.column_stack([np.cos(2 * lines[:, 1]), np.sin(2 * lines[:, 1])]).astype(np.float32)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
+    _, labels, centres = cv2.kmeans(doubled, 2, None, crit, 3, cv2.KMEANS_PP_CENTERS)
+    labels = labels.ravel()
+    a, b = lines[labels == 0], lines[labels == 1]
+    # The two directions of a lattice are far apart (perpendicular on the wall).
+    angle = np.degrees(np.arccos(np.clip(centres[0] @ centres[1] / (np.linalg.norm(centres[0]) * np.linalg.norm(centres[1]) + 1e-12), -1, 1))) / 2
+    if len(a) < 2 or len(b) < 2 or angle < 25:
+        return None
+    return a, b
+
+
+def _mean_normal(lines: np.ndarray) -> np.ndarray:
+    """Mean unit normal of lines, from the doubled angle (sign-free)."""
+    c, s = np.cos(2 * lines[:, 1]).mean(), np.sin(2 * lines[:, 1]).mean()
+    t = 0.5 * np.arctan2(s, c)
+    return np.array([np.cos(t), np.sin(t)])
+
+
+def _index_family(lines: np.ndarray, normal: np.ndarray, centre: np.ndarray, extent: float):
+    """Merge edge pairs into grout lines and give them integer lattice indices.
+
+    Returns a dict {index: homogeneous line (3,)} in the reduced image's pixels.
+    """
+    hom = np.array([_line_from_rho_theta(r, t) for r, t in lines])
+    hom[(hom[:, :2] @ normal) < 0] *= -1
+    hom /= np.linalg.norm(hom[:, :2], axis=1, keepdims=True)
+    pos = -(hom[:, :2] @ centre + hom[:, 2]) / (hom[:, :2] @ normal)
+    order = np.argsort(pos)
+    pos, hom = pos[order], hom[order]
+    gaps = np.diff(pos)
+    if len(gaps) == 0:
+        return {}
+    # Edges of one grout band (and Hough's near-duplicate peaks) sit much closer together
+    # than neighbouring grout lines; the widest gap is at least one lattice pitch.
+    merge_gap = max(2.0, 0.25 * gaps.max())
+    groups = [[0]]
+    for k, g in enumerate(gaps, start=1):
+        if g < merge_gap:
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    cand_pos = np.array([pos[g].mean() for g in groups])
+    cand_line = np.array([hom[g].mean(axis=0) for g in groups])
+    if len(cand_pos) < 2:
+        return {}
+    big = np.diff(cand_pos)
+    spacing = np.median(big[big > 0.5 * np.median(big)]) if len(big) else 0
+    if spacing <= 2:
+        return {}
+    start = int(np.argmin(np.abs(cand_pos)))
+    found = {0: start}
+    for direction in (1, -1):
+        last_pos = cand_pos[start]
+        step = spacing
+        prev_step = None
+        idx = 0
+        misses = 0
+        while abs(last_pos) < extent + step and misses < 3:
+            idx += direction
+            pred = last_pos + direction * step
+            k = int(np.argmin(np.abs(cand_pos - pred)))
+            if abs(cand_pos[k] - pred) < 0.22 * step and k not in found.values():
+                new_step = abs(cand_pos[k] - last_pos) / (1 + 0)
+                found[idx] = k
+                if prev_step is not None or misses == 0:
+                    ratio = np.clip(new_step / step, 0.85, 1.18)
+                    step = step * ratio
+                prev_step = new_step
+                last_pos = cand_pos[k]
+                misses = 0
+            else:
+                last_pos = pred
+                misses += 1
+    return {i: cand_line[k] for i, k in found.items()}
+
+
+def _intersections(i_lines: dict, j_lines: dict):
+    lat, img = [], []
+    for i, li in i_lines.items():
+        for j, lj in j_lines.items():
+            p = np.cross(li, lj)
+            if abs(p[2]) < 1e-12:
+                continue
+            lat.append((i, j))
+            img.append(p[:2] / p[2])
+    return np.array(lat, float), np.array(img, float)
+
+
+def _coarse(gray: np.ndarray, max_side: int):
+    H, W = gray.shape
+    f = min(1.0, max_side / max(H, W))
+    small = cv2.resize(gray, (int(round(W * f)), int(round(H * f))), interpolation=cv2.INTER_AREA) if f < 1 else gray
+    h, w = small.shape
+    # Thresholds from the gradient distribution rather than the intensity median: thin
+    # grout on a bright wall has gradients far below the median intensity.
+    small = cv2.GaussianBlur(small, (0, 0), 1.0)
+    gx = cv2.Sobel(small, cv2.CV_32F, 1, 0)
+    gy = cv2.Sobel(small, cv2.CV_32F, 0, 1)
+    mag = cv2.magnitude(gx, gy)
+    high = float(max(40.0, np.percentile(mag, 93)))
+    edges = canny(small, low=0.4 * high, high=high)
+    lines = hough_lines(edges, rho=1.0, theta=np.pi / 360, threshold=int(0.22 * min(h, w)))
+    if len(lines) > 400:
+        lines = lines[:400]
+    fam = _families(lines)
+    if fam is None:
+        raise GridNotFound("no two families of straight grout lines found")
+    centre = np.array([(w - 1) / 2, (h - 1) / 2])
+    extent = 0.5 * np.hypot(w, h)
+    a, b = fam
+    na, nb = _mean_normal(a), _mean_normal(b)
+    # Column lines are the more vertical family: their normal points along image x.
+    if abs(na[0]) < abs(nb[0]):
+        a, b, na, nb = b, a, nb, na
+    if na[0] < 0:
+        na = -na
+    if nb[1] < 0:
+        nb = -nb
+    i_lines = _index_family(a, na, centre, extent)
+    j_lines = _index_family(b, nb, centre, extent)
+    if len(i_lines) < 2 or len(j_lines) < 2:
+        raise GridNotFound("fewer than two grout lines in one direction")
+    lat, img = _intersections(i_lines, j_lines)
+    if len(lat) < 4:
+        raise GridNotFound("too few grout-line crossings")
+    Hs, inl = cv2.findHomography(lat, img, cv2.RANSAC if len(lat) > 4 else 0, 3.0)
+    if Hs is None:
+        raise GridNotFound("grout lines do not form a lattice")
+    S = np.diag([1 / f, 1 / f, 1.0])
+    # Pixel centres: full = (small + 0.5) / f - 0.5.
+    S[:2, 2] = 0.5 / f - 0.5
+    return S @ Hs, sorted(i_lines), sorted(j_lines)
+
+
+def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len):
+    """Sample intensity profiles across lattice line ``fixed_axis = k``.
+
+    Returns sample points (N, 2), unit normals (N, 2), profiles (N, S), offsets (S,).
+    """
+    ts = []
+    a, b = span
+    t = np.arange(a, b, 1.0)
+    for t0 in t:
+        ts.append(np.linspace(t0 + 0.2, t0 + 0.8, 5))
+    ts = np.concatenate(ts) if ts else np.zeros(0)
+    if fixed_axis == 0:
+        lat = np.column_stack([np.full_like(ts, k), ts])
+        d_lat = np.array([1.0, 0.0])
+    else:
+        lat = np.column_stack([ts, np.full_like(ts, k)])
+        d_lat = np.array([0.0, 1.0])
+    p = _apply(H, lat)
+    q = _apply(H, lat + 1e-3 * d_lat)
+    n = q - p
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    offs = np.arange(-half_len, half_len + 1e-9, step_px)
+    pts = p[:, None, :] + offs[None, :, None] * n[:, None, :]
+    mx = pts[..., 0].astype(np.float32)
+    my = pts[..., 1].astype(np.float32)
+    prof = cv2.remap(gray_f32, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    return p, n, prof, offs
+
+
+def _apply(H, pts):
+    q = np.column_stack([pts, np.ones(len(pts))]) @ H.T
+    return q[:, :2] / q[:, 2:]
+
+
+def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
+    """Left/right half-contrast crossings of the grout band in each profile (sub-pixel)."""
+    Q = sign * prof
+    S = Q.shape[1]
+    outer = np.r_[0 : S // 6, S - S // 6 : S]
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: profile off-image
+            tile_level = np.nanmedian(Q[:, outer], axis=1)
+    c0, c1 = S // 3, S - S // 3
+    core = Q[:, c0:c1]
+    kpk = np.nanargmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0
+    peak = Q[np.arange(len(Q)), kpk]
+    half = 0.5 * (tile_level + peak)
+    idx = np.arange(S)[None, :]
+    below = Q < half[:, None]
+    left = np.where(below & (idx < kpk[:, None]), idx, -1).max(axis=1)
+    right = np.where(below & (idx > kpk[:, None]), idx, S).min(axis=1)
+    ok = (left >= 0) & (right < S) & ((peak - tile_level) > 10) & np.isfinite(tile_level)
+    r = np.arange(len(Q))
+    li = np.clip(left, 0, S - 2)
+    ri = np.clip(right, 1, S - 1)
+    step = offs[1] - offs[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fl = (half - Q[r, li]) / (Q[r, li + 1] - Q[r, li])
+        fr = (Q[r, ri - 1] - half) / (Q[r, ri - 1] - Q[r, ri])
+    sl = offs[li] + np.clip(fl, 0, 1) * step
+    sr = offs[ri - 1] + np.clip(fr, 0, 1) * step
+    ok &= np.isfinite(sl) & np.isfinite(sr)
+    return sl, sr, ok
+
+
+def _fit_line(points: np.ndarray) -> np.ndarray | None:
+    """Robust total-least-squares line through points, as homogeneous (a, b, c)."""
+    if len(points) < 3:
+        return None
+    keep = np.ones(len(points), bool)
+    for _ in range(3):
+        vx, vy, x0, y0 = cv2.fitLine(points[keep].astype(np.float32), cv2.DIST_L2, 0, 1e-3, 1e-3).ravel()
+        line = np.array([vy, -vx, vx * y0 - vy * x0], float)
+        d = np.abs(points @ line[:2] + line[2])
+        thr = max(0.75, 3.0 * 1.4826 * np.median(d))
+        new_keep = d < thr
+        if new_keep.sum() < 3 or (new_keep == keep).all():
+            break
+        keep = new_keep
+    return line
+
+
+def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
+    """Fit the tile lattice of a wall photo.
+
+    Parameters
+    ----------
+    gray : (H, W) uint8 ndarray
+    max_side : int
+        Size of the reduced image used for the coarse search.
+
+    Returns
+    -------
+    Grid
+
+    Raises
+    ------
+    GridNotFound
+        With the reason, when no lattice of grout lines is found.
+    """
+    Himg, Wimg = gray.shape
+    H0, i_idx, j_idx = _coarse(gray, max_side)
+    i_range = (i_idx[0], i_idx[-1])
+    j_range = (j_idx[0], j_idx[-1])
+    g32 = gray.astype(np.float32)
+
+    # Polarity: grout brighter or darker than the faces next to it.
+    mid = _apply(H0, np.array([[i + 0.5, j + 0.5] for i in range(*i_range) for j in range(*j_range)] or [[i_range[0] + 0.5, j_range[0] + 0.5]]))
+    on = _apply(H0, np.array([[i, j + 0.5] for i in range(i_range[0], i_range[1] + 1) for j in range(*j_range)] or [[i_range[0], j_range[0] + 0.5]]))
+
+    def sample(pts):
+        pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] < Wimg - 1) & (pts[:, 1] >= 0) & (pts[:, 1] < Himg - 1)]
+        if len(pts) == 0:
+            return np.nan
+        return float(np.median(cv2.remap(g32, pts[:, 0:1].astype(np.float32), pts[:, 1:2].astype(np.float32), cv2.INTER_LINEAR)))
+
+    light = sample(on) > sample(mid)
+    sign = 1.0 if light else -1.0
+
+    H = H0
+    for _ in range(2):
+        refined = {0: {}, 1: {}}
+        halfw = {0: [], 1: []}
+        for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
+            # One line beyond each end too: Hough may have missed a short outer line.
+            for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
+                # Spacing in px near this line sets the profile half-length.
+                span = (rng_span[0] - 1, rng_span[1] + 1)
+                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.25, 1.0)
+                if len(p) == 0:
+                    continue
+                # The pitch in px along the normal, per sample: profiles reach 35 % of it.
+                lat_step = np.array([[1.0, 0.0]]) if axis == 0 else np.array([[0.0, 1.0]])
+                lat_p = _apply(np.linalg.inv(H), p)
+                pitch = np.linalg.norm(_apply(H, lat_p + lat_step) - p, axis=1)
+                half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
+                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.25, half_len)
+                inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
+                sl, sr, ok = _band_edges(prof, offs, sign)
+                ok &= inside
+                if ok.sum() < 6 or ok.sum() < 0.5 * inside.sum():
+                    continue
+                centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
+                line = _fit_line(centres)
+                if line is None:
+                    continue
+                refined[axis][k] = line
+                # Grout width in lattice units, from the two edge points of each profile.
+                e_l = _apply(np.linalg.inv(H), p[ok] + sl[ok, None] * n[ok])
+                e_r = _apply(np.linalg.inv(H), p[ok] + sr[ok, None] * n[ok])
+                halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+        if len(refined[0]) < 2 or len(refined[1]) < 2:
+            raise GridNotFound("grout lines could not be measured along their length")
+        lat, img = _intersections(refined[0], refined[1])
+        Hn, _ = cv2.findHomography(lat, img, 0)
+        if Hn is None:
+            raise GridNotFound("refined grout lines do not form a lattice")
+        H = Hn
+        i_range = (min(refined[0]), max(refined[0]))
+        j_range = (min(refined[1]), max(refined[1]))
+    resid = float(np.sqrt(np.mean(np.sum((_apply(H, lat) - img) ** 2, axis=1))))
+    gh = (float(np.median(halfw[0])), float(np.median(halfw[1])))
+    # Re-base indices so the first line found is 0 in each direction.
+    T = np.array([[1, 0, i_range[0]], [0, 1, j_range[0]], [0, 0, 1.0]])
+    return Grid(
+        image_from_lattice=H @ T,
+        i_range=(0, i_range[1] - i_range[0]),
+        j_range=(0, j_range[1] - j_range[0]),
+        grout_half=gh,
+        light_grout=bool(light),
+        residual_px=resid,
+        image_size=(Wimg, Himg),
+    )
