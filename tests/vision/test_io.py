@@ -203,7 +203,10 @@ def _as_nobody():
     if os.geteuid() != 0:
         yield
         return
-    os.seteuid(65534)
+    try:
+        os.seteuid(65534)
+    except PermissionError:
+        pytest.skip("running as root without CAP_SETUID: cannot drop privileges to test EACCES")
     try:
         yield
     finally:

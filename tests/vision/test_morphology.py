@@ -1,5 +1,7 @@
 """Morphology helpers against scikit-image / SciPy where the definitions coincide."""
 
+import inspect
+
 import numpy as np
 import pytest
 import scipy.ndimage as ndi
@@ -61,11 +63,13 @@ def test_tophats_pick_out_small_details():
 @settings(max_examples=40, deadline=None)
 @given(arrays(np.bool_, st.tuples(st.integers(1, 20), st.integers(1, 20))), st.integers(1, 8))
 def test_remove_small_objects_matches_skimage(mask, min_size):
-    # Our min_size keeps components of >= min_size pixels; skimage >= 0.26 removes those of
-    # <= max_size pixels: max_size = min_size - 1. 8-connectivity is skimage's connectivity=2.
-    expected = skm.remove_small_objects(mask, max_size=min_size - 1, connectivity=2)
+    # Our min_size keeps components of >= min_size pixels, as skimage's min_size did;
+    # skimage >= 0.26 spells it max_size = min_size - 1 (removes those of <= max_size).
+    # 8-connectivity is skimage's connectivity=2.
+    size = {"max_size": min_size - 1} if "max_size" in inspect.signature(skm.remove_small_objects).parameters else {"min_size": min_size}
+    expected = skm.remove_small_objects(mask, connectivity=2, **size)
     np.testing.assert_array_equal(m.remove_small_objects(mask, min_size), expected)
-    expected4 = skm.remove_small_objects(mask, max_size=min_size - 1, connectivity=1)
+    expected4 = skm.remove_small_objects(mask, connectivity=1, **size)
     np.testing.assert_array_equal(m.remove_small_objects(mask, min_size, connectivity=4), expected4)
 
 
