@@ -83,7 +83,7 @@ class ImageError(ValueError):
     """
 
     def __init__(self, path, reason: str):
-        self.path = os.fspath(path) if not isinstance(path, str) else path
+        self.path = os.fspath(path) if isinstance(path, os.PathLike) else str(path)
         self.reason = reason
         super().__init__(f"{self.path}: {reason}")
 
@@ -166,6 +166,7 @@ def decode_image(
     image : (H, W, 3) or (H, W) uint8 ndarray
     """
     _check_options(max_pixels, reduce)
+    as_gray = bool(as_gray)
     data = bytes(data) if not isinstance(data, bytes) else data
     if not data:
         raise ImageError(name, "empty file (0 bytes)")
