@@ -78,6 +78,13 @@ def test_directory(tmp_path):
     assert "directory" in _reason(tmp_path)
 
 
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX FIFOs only")
+def test_fifo_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe.jpg"
+    os.mkfifo(fifo)  # opening it for reading would block until a writer appears
+    assert "not a regular file" in _reason(fifo)
+
+
 def test_zero_bytes(tmp_path):
     assert "empty" in _reason(_write(tmp_path, "zero.jpg", b""))
 
