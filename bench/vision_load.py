@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from eyehand.vision import load_image
+from eyehand.vision.io import _scan_jpeg
 
 
 def make_jpeg(path: Path, width: int = 4000, height: int = 3000, seed: int = 0) -> None:
@@ -66,7 +67,13 @@ def main(argv=None) -> int:
             ours, peer = statistics.median(t_ours), statistics.median(t_cv2)
             rows.append({"case": name, "load_image_ms": ours * 1e3, "cv2_imread_ms": peer * 1e3, "ratio": ours / peer})
 
-    result = {"image": "4000x3000 JPEG q90", "bytes": size, "repeats": args.repeats, "opencv": cv2.__version__, "rows": rows}
+        data = path.read_bytes()
+        scan_ms = statistics.median(seconds(lambda: _scan_jpeg(data, "bench")) for _ in range(args.repeats)) * 1e3
+
+    result = {
+        "image": "4000x3000 JPEG q90", "bytes": size, "repeats": args.repeats, "opencv": cv2.__version__,
+        "structural_check_ms": scan_ms, "rows": rows,
+    }
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -74,6 +81,7 @@ def main(argv=None) -> int:
         print(f"{'case':<18}{'load_image':>12}{'cv2.imread':>12}{'ratio':>8}")
         for r in rows:
             print(f"{r['case']:<18}{r['load_image_ms']:>10.1f}ms{r['cv2_imread_ms']:>10.1f}ms{r['ratio']:>8.2f}")
+        print(f"of which the JPEG structural check (marker walk to EOI): {scan_ms:.2f} ms")
     return 0
 
 
