@@ -27,7 +27,10 @@ def point_features(camera: PinholeCamera, uv) -> np.ndarray:
     uv = np.asarray(uv, dtype=float)
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise ValueError(f"uv must have shape (N, 2), got {uv.shape}")
-    return camera.normalized_from_pixels(uv).reshape(-1)
+    if camera.has_distortion:
+        return camera.normalized_from_pixels(uv).reshape(-1)
+    # The ideal-lens case inline: this runs once per servo iteration.
+    return ((uv - (camera.cx, camera.cy)) / (camera.fx, camera.fy)).reshape(-1)
 
 
 def features_from_points(c_P) -> tuple[np.ndarray, np.ndarray]:
@@ -55,20 +58,11 @@ def interaction_matrix(s, Z) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     x, y = s[0::2], s[1::2]
     iz = 1.0 / np.broadcast_to(np.asarray(Z, dtype=float), x.shape)
-    L = np.empty((x.size, 2, 6))
-    L[:, 0, 0] = -iz
-    L[:, 0, 1] = 0.0
-    L[:, 0, 2] = x * iz
-    L[:, 0, 3] = x * y
-    L[:, 0, 4] = -(1.0 + x * x)
-    L[:, 0, 5] = y
-    L[:, 1, 0] = 0.0
-    L[:, 1, 1] = -iz
-    L[:, 1, 2] = y * iz
-    L[:, 1, 3] = 1.0 + y * y
-    L[:, 1, 4] = -L[:, 0, 3]
-    L[:, 1, 5] = -x
-    return L.reshape(-1, 6)
+    xy = x * y
+    zero = np.zeros_like(x)
+    # rows of the (12, N) array are the 12 entries of each point's 2×6 block
+    return np.array([-iz, zero, x * iz, xy, -1.0 - x * x, y,
+                     zero, -iz, y * iz, 1.0 + y * y, -xy, -x]).T.reshape(-1, 6)
 
 
 def estimate_interaction(kind: str, s, Z, s_star, Z_star) -> np.ndarray:

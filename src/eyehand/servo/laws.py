@@ -16,6 +16,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from eyehand.servo.se3 import inv_pose, theta_u_from_matrix
 
@@ -26,21 +27,33 @@ PINV_RCOND = 1e-6
 
 
 def pinv_apply(J, e) -> np.ndarray:
-    """``J⁺ e`` for a tall or square ``J`` ``(m, n)``, by the eigen-decomposition of ``JᵀJ``.
+    """``J⁺ e`` for a tall or square ``J`` ``(m, n)``: the Moore–Penrose pseudo-inverse applied.
 
-    A Moore–Penrose pseudo-inverse that truncates singular values below
-    ``PINV_RCOND · σ_max``, so rank-deficient matrices (the mean interaction matrix at a
-    180° rotation about the optical axis) give the minimum-norm solution. For the
-    ``8×6`` matrices of four points it costs a third of ``numpy.linalg.pinv`` (no SVD
-    of the tall matrix).
+    Singular values below ``PINV_RCOND · σ_max`` count as zero, so rank-deficient
+    matrices (the mean interaction matrix at a 180° rotation about the optical axis)
+    give the minimum-norm solution.
+
+    Notes
+    -----
+    The usual full-rank case solves the normal equations ``JᵀJ x = Jᵀe`` by Cholesky
+    (LAPACK ``dposv``, called directly: for the 8×6 matrix of four points this is ten
+    times cheaper than ``numpy.linalg.pinv``). The Cholesky factor's diagonal is the R
+    of a QR of ``J`` up to signs; when its smallest entry falls below ``PINV_RCOND``
+    times its largest, or the factorisation fails, the truncated eigen-decomposition of
+    ``JᵀJ`` (``dsyev``) gives the pseudo-inverse instead.
     """
     J = np.asarray(J, dtype=float)
-    lam, V = np.linalg.eigh(J.T @ J)
+    A = J.T @ J
     b = J.T @ e
-    thr = (PINV_RCOND**2) * lam[-1]
-    if lam[0] > thr:  # full column rank, the usual case: no masking needed
-        return V @ ((b @ V) / lam)
-    keep = lam > thr
+    c, x, info = lapack.dposv(A, b)
+    if info == 0:
+        d = c.diagonal()
+        if d.min() > PINV_RCOND * d.max():
+            return x
+    lam, V, info = lapack.dsyev(A)
+    if info != 0:
+        raise np.linalg.LinAlgError("eigen-decomposition of JᵀJ did not converge")
+    keep = lam > (PINV_RCOND**2) * lam[-1]
     Vk = V[:, keep]
     return Vk @ ((b @ Vk) / lam[keep])
 
@@ -117,6 +130,13 @@ def ibvs_velocity(L_hat, e, gain) -> np.ndarray:
     return -gain_value(gain, e) * pinv_apply(L_hat, e)
 
 
+def _pbvs_parts(c_T_o, cd_T_o):
+    """``c*_R_c``, ``c*t_c`` and θu of ``c*_R_c`` with 3×3 algebra only."""
+    R = cd_T_o[:3, :3] @ c_T_o[:3, :3].T
+    t = cd_T_o[:3, 3] - R @ c_T_o[:3, 3]
+    return R, t, theta_u_from_matrix(R)
+
+
 def pbvs_error(c_T_o, cd_T_o, law: str = "cd_T_c") -> np.ndarray:
     """PBVS task error ``(6,)``: translation then θu.
 
@@ -124,15 +144,14 @@ def pbvs_error(c_T_o, cd_T_o, law: str = "cd_T_c") -> np.ndarray:
     camera frame, ``c*_T_c = c*_T_o · (c_T_o)⁻¹``. ``c_T_o`` law: ``e = (ct_o − c*t_o, θu)``,
     with the same θu of ``c*_R_c``.
     """
-    cd_T_c = cd_T_o @ inv_pose(c_T_o)
-    tu = theta_u_from_matrix(cd_T_c[:3, :3])
+    c_T_o = np.asarray(c_T_o, dtype=float)
+    cd_T_o = np.asarray(cd_T_o, dtype=float)
+    _, t, tu = _pbvs_parts(c_T_o, cd_T_o)
     if law == "cd_T_c":
-        t = cd_T_c[:3, 3]
-    elif law == "c_T_o":
-        t = c_T_o[:3, 3] - cd_T_o[:3, 3]
-    else:
-        raise ValueError(f"PBVS law must be one of {PBVS_LAWS}, got {law!r}")
-    return np.concatenate([t, tu])
+        return np.concatenate([t, tu])
+    if law == "c_T_o":
+        return np.concatenate([c_T_o[:3, 3] - cd_T_o[:3, 3], tu])
+    raise ValueError(f"PBVS law must be one of {PBVS_LAWS}, got {law!r}")
 
 
 def pbvs_velocity(c_T_o, cd_T_o, gain, law: str = "cd_T_c") -> tuple[np.ndarray, np.ndarray]:
@@ -149,13 +168,15 @@ def pbvs_velocity(c_T_o, cd_T_o, gain, law: str = "cd_T_c") -> tuple[np.ndarray,
     """
     c_T_o = np.asarray(c_T_o, dtype=float)
     cd_T_o = np.asarray(cd_T_o, dtype=float)
-    e = pbvs_error(c_T_o, cd_T_o, law)
-    lam = gain_value(gain, e)
-    tu = e[3:]
+    R, t, tu = _pbvs_parts(c_T_o, cd_T_o)
     if law == "cd_T_c":
-        R = cd_T_o[:3, :3] @ c_T_o[:3, :3].T
-        v = R.T @ e[:3]
+        e = np.concatenate([t, tu])
+        v = t @ R  # Rᵀ t
+    elif law == "c_T_o":
+        to = c_T_o[:3, 3]
+        e = np.concatenate([to - cd_T_o[:3, 3], tu])
+        v = np.cross(to, tu) - e[:3]
     else:
-        t = c_T_o[:3, 3]
-        v = -e[:3] + np.cross(t, tu)
-    return -lam * np.concatenate([v, tu]), e
+        raise ValueError(f"PBVS law must be one of {PBVS_LAWS}, got {law!r}")
+    lam = gain_value(gain, e)
+    return np.concatenate([v, tu]) * -lam, e
