@@ -90,16 +90,19 @@ class FeetechBus:
         deadline = time.monotonic() + self.timeout
         bad_before = len(self._reader.bad_frames)
         while True:
-            for pkt in self._pending:
-                if pkt.servo_id == servo_id:
-                    self._pending.remove(pkt)
-                    if pkt.code & 0x7F:
-                        raise ServoStatusError(servo_id, pkt.code, pkt.errors)
-                    return pkt
+            if len(self._reader.bad_frames) > bad_before:
+                raise BusChecksumError(f"{what}: corrupt reply ({self._reader.bad_frames[-1]})")
+            while self._pending:
+                pkt = self._pending.pop(0)
+                if pkt.servo_id != servo_id:
+                    # One master on the bus: a reply nobody asked for means the bus is not
+                    # in the state we think, so stop rather than guess.
+                    raise BusError(f"{what}: unexpected reply from id {pkt.servo_id} "
+                                   f"({pkt.params.hex(' ') or 'no data'})")
+                if pkt.code & 0x7F:
+                    raise ServoStatusError(servo_id, pkt.code, pkt.errors)
+                return pkt
             if time.monotonic() > deadline:
-                if len(self._reader.bad_frames) > bad_before:
-                    raise BusChecksumError(f"{what}: corrupt reply from servo {servo_id} "
-                                           f"({self._reader.bad_frames[-1]})")
                 raise BusTimeout(f"{what}: no reply from servo {servo_id} "
                                  f"within {self.timeout:.3g} s")
             try:

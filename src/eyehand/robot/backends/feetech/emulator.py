@@ -101,9 +101,7 @@ class FeetechEmulator:
         self._reader = P.PacketReader()
         self._rng = random.Random(seed)
         self._lock = threading.Lock()
-        self._server: socket.socket | None = None
-        self._client: socket.socket | None = None
-        self._thread: threading.Thread | None = None
+        self.server: EmulatorServer | None = None
 
     def advance(self) -> None:
         now = self._clock()
@@ -173,13 +171,32 @@ class FeetechEmulator:
                     for i in p[2:] if i in self.servos]
         return []
 
-    # -- TCP server --------------------------------------------------------------------
     def serve(self) -> str:
         """Listen on an ephemeral loopback port; return the pyserial URL to open."""
-        self._server = socket.create_server(("127.0.0.1", 0))
+        self.server = EmulatorServer(self.handle)
+        return self.server.url
+
+    def drop_connection(self) -> None:
+        """Close the client's connection, as an unplugged USB adapter would."""
+        if self.server is not None:
+            self.server.drop_connection()
+
+    def close(self) -> None:
+        if self.server is not None:
+            self.server.close()
+
+
+class EmulatorServer:
+    """Serve ``handle(request bytes) -> reply bytes`` to one client at a time on
+    ``socket://127.0.0.1:PORT`` (pyserial's URL handler for TCP)."""
+
+    def __init__(self, handle):
+        self._handle = handle
+        self._server: socket.socket | None = socket.create_server(("127.0.0.1", 0))
+        self._client: socket.socket | None = None
+        self.url = f"socket://127.0.0.1:{self._server.getsockname()[1]}"
         self._thread = threading.Thread(target=self._serve_loop, daemon=True)
         self._thread.start()
-        return f"socket://127.0.0.1:{self._server.getsockname()[1]}"
 
     def _serve_loop(self) -> None:
         server = self._server
@@ -200,7 +217,7 @@ class FeetechEmulator:
                     data = client.recv(4096)
                     if not data:
                         break
-                    reply = self.handle(data)
+                    reply = self._handle(data)
                     if reply:
                         client.sendall(reply)
             except OSError:
@@ -210,19 +227,46 @@ class FeetechEmulator:
                 self._client = None
 
     def drop_connection(self) -> None:
-        """Close the client's connection, as an unplugged USB adapter would."""
         client = self._client
         if client is not None:
             try:
                 client.shutdown(socket.SHUT_RDWR)
             except OSError:
                 pass
-            client.close()
 
     def close(self) -> None:
         self.drop_connection()
         server, self._server = self._server, None
         if server is not None:
             server.close()
-        if self._thread is not None:
-            self._thread.join(timeout=2)
+        self._thread.join(timeout=2)
+
+
+class LoopbackPort:
+    """A pyserial-like port answered in-process by ``handle`` (no OS port at all): what
+    ``--dry-run`` talks to, so the bytes can be printed without touching hardware."""
+
+    def __init__(self, handle):
+        self._handle = handle
+        self._rx = bytearray()
+        self.timeout = 0.0
+        self.is_open = True
+
+    @property
+    def in_waiting(self) -> int:
+        return len(self._rx)
+
+    def write(self, data: bytes) -> int:
+        self._rx += self._handle(bytes(data))
+        return len(data)
+
+    def read(self, n: int = 1) -> bytes:
+        out = bytes(self._rx[:n])
+        del self._rx[:n]
+        return out
+
+    def reset_input_buffer(self) -> None:
+        self._rx.clear()
+
+    def close(self) -> None:
+        self.is_open = False
