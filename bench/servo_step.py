@@ -33,16 +33,18 @@ C_T_O = pose_from_translation_theta_u([0.2, -0.1, 2.5], [0.1, -0.15, 0.5])
 CD_T_O = pose_from_translation_theta_u([0.0, 0.0, 1.5], [0.0, 0.0, 0.0])
 
 
-def best_of(fn, repeat: int, rounds: int = 5) -> float:
-    """Median over rounds of the mean time per call (s); the median resists the load of
-    other jobs on a shared machine."""
-    times = []
+def best_of(fn, repeat: int, rounds: int = 7) -> tuple[float, float]:
+    """Per-call time (s) as (wall clock, CPU time of this thread), each the minimum over
+    rounds of the mean over ``repeat`` calls. On a machine shared with other jobs the
+    wall clock includes time spent descheduled; the thread's CPU time does not."""
+    wall, cpu = [], []
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(repeat):
             fn()
-        times.append((time.perf_counter() - t0) / repeat)
-    return float(np.median(times))
+        wall.append((time.perf_counter() - t0) / repeat)
+        cpu.append((time.thread_time() - c0) / repeat)
+    return min(wall), min(cpu)
 
 
 def eyehand_fns():
@@ -119,11 +121,11 @@ def main() -> None:
         pbvs.init()
         tb_pb = best_of(lambda: pbvs.step(0), m)
     rows += [("IBVS full step", ib, tb_ib), ("PBVS full step", pb, tb_pb)]
-    print(f"{'iteration':40s} {'eyehand (µs)':>13s} {'toolbox (µs)':>13s} {'ratio':>7s}")
+    print(f"{'iteration (µs per call: wall / thread CPU)':44s} {'eyehand':>15s} {'toolbox':>15s} {'ratio (CPU)':>12s}")
     for name, ours, theirs in rows:
-        t = f"{theirs * 1e6:13.1f}" if theirs else f"{'-':>13s}"
-        r = f"{theirs / ours:6.1f}x" if theirs else f"{'-':>7s}"
-        print(f"{name:40s} {ours * 1e6:13.1f} {t} {r}")
+        t = f"{theirs[0] * 1e6:7.1f} /{theirs[1] * 1e6:7.1f}" if theirs else f"{'-':>15s}"
+        r = f"{theirs[1] / ours[1]:11.1f}x" if theirs else f"{'-':>12s}"
+        print(f"{name:44s} {ours[0] * 1e6:7.1f} /{ours[1] * 1e6:7.1f} {t} {r}")
 
 
 if __name__ == "__main__":
