@@ -64,7 +64,8 @@ def test_shoulder_gravity_torque_with_the_arm_horizontal(dyn):
     moment = (masses["upper_arm_link"] * d[2] / 2
               + masses["lower_arm_link"] * (d[2] + d[3] / 2)
               + masses["wrist_link"] * (d[2] + d[3] + d[4] / 2)
-              + m_g * (d[2] + d[3] + d[4] + com_g[2]))
+              + m_g * (d[2] + d[3] + d[4] + com_g[2])
+              + 1e-6 * (d[2] + d[3] + d[4] + model.TOOL_OFFSET))  # the tool frame's 1 mg
     tau = dyn.gravity(np.array([0.0, np.pi / 2, 0.0, 0.0, 0.0]))
     assert tau[1] == pytest.approx(-g * moment, rel=1e-6)
     assert tau[0] == pytest.approx(0.0, abs=1e-12)  # yaw axis is vertical

@@ -17,8 +17,8 @@ def test_shipped_urdf_is_the_generated_one(rail):
 def test_every_link_has_a_full_inertial_and_primitive_geometry(rail):
     root = ET.parse(model.urdf_path(rail)).getroot()
     for link in root.findall("link"):
-        if link.get("name") in ("world", "tool"):
-            continue  # frames only: no body in either simulator
+        if link.get("name") == "world":
+            continue  # the fixed root of the rail variant: no body in either simulator
         inertial = link.find("inertial")
         assert inertial is not None, link.get("name")
         assert float(inertial.find("mass").get("value")) > 0
@@ -36,8 +36,8 @@ def test_pinocchio_reads_names_limits_and_mass():
     np.testing.assert_allclose(m.lowerPositionLimit[:5], model.JOINT_LIMITS[:, 0])
     np.testing.assert_allclose(m.upperPositionLimit[:5], model.JOINT_LIMITS[:, 1])
     np.testing.assert_allclose(m.upperPositionLimit[5], model.GRIPPER_LIMITS[1])
-    # SO-101 reference: about 0.63 kg in all.
-    assert sum(i.mass for i in m.inertias) == pytest.approx(0.632, abs=1e-9)
+    # SO-101 reference: about 0.63 kg in all (plus the tool frame's 1 mg).
+    assert sum(i.mass for i in m.inertias) == pytest.approx(0.632001, abs=1e-9)
     np.testing.assert_allclose(m.damping, model.DAMPING)
     np.testing.assert_allclose(m.friction, model.FRICTION)
 

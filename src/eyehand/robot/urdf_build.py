@@ -110,8 +110,22 @@ def _joint_xml(name, kind, parent, child, xyz, axis=None, limits=None, dyn=None)
     return "".join(out)
 
 
-def build_urdf(rail: bool = False) -> str:
-    """The arm's URDF text; ``rail=True`` adds a prismatic joint along y under the base."""
+#: The tool link is a frame, but PyBullet gives a link without ``<inertial>`` 1 kg: give it
+#: a negligible one instead (both simulators then carry the same 1 mg).
+_FRAME_INERTIAL = (
+    '    <inertial>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n      <mass value="1e-06"/>\n'
+    '      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>\n'
+    '    </inertial>\n'
+)
+
+
+def build_urdf(rail: bool = False, payload_kg: float = 0.0) -> str:
+    """The arm's URDF text.
+
+    ``rail=True`` adds a prismatic joint along y under the base; ``payload_kg > 0`` adds a
+    link ``payload`` holding that point mass at the tool point (for simulators that cannot
+    add one after loading).
+    """
     from eyehand.robot import model as m
 
     d = m.JOINT_OFFSETS
@@ -146,7 +160,12 @@ def build_urdf(rail: bool = False) -> str:
                                                       m.RAIL_CARRIAGE_MASS)], "0.4 0.4 0.4 1"))
     for link, solids in links.items():
         out.append(_link_xml(link, solids, colors.get(link, "0.95 0.95 0.9 1")))
-    out.append('  <link name="tool"/>\n')
+    out.append(f'  <link name="tool">\n{_FRAME_INERTIAL}  </link>\n')
+    if payload_kg > 0:
+        out.append(
+            f'  <link name="payload">\n    <inertial>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+            f'      <mass value="{payload_kg:.9g}"/>\n      <inertia ixx="1e-12" ixy="0" ixz="0" '
+            f'iyy="1e-12" iyz="0" izz="1e-12"/>\n    </inertial>\n  </link>\n')
     if rail:
         lo, hi = m.RAIL_LIMITS
         out.append(_joint_xml(m.RAIL_JOINT_NAME, "prismatic", "world", "rail_carriage", (0, 0, 0),
@@ -167,6 +186,8 @@ def build_urdf(rail: bool = False) -> str:
                           (lo, hi, m.GRIPPER_TORQUE_LIMIT, m.GRIPPER_VELOCITY_LIMIT),
                           (m.DAMPING, m.FRICTION)))
     out.append(_joint_xml("tool_joint", "fixed", "gripper_link", "tool", (0, 0, m.TOOL_OFFSET)))
+    if payload_kg > 0:
+        out.append(_joint_xml("payload_joint", "fixed", "tool", "payload", (0, 0, 0)))
     out.append("</robot>\n")
     return "".join(out)
 

@@ -139,7 +139,13 @@
       <geometry><box size="0.005 0.02 0.075"/></geometry>
     </collision>
   </link>
-  <link name="tool"/>
+  <link name="tool">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-06"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="rail" type="prismatic">
     <parent link="world"/>
     <child link="rail_carriage"/>

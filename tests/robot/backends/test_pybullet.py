@@ -1,0 +1,55 @@
+import numpy as np
+import pytest
+
+from eyehand.robot import ik_analytic, model
+from eyehand.robot.agreement import compare_engines
+from eyehand.robot.backends.pybullet import PyBulletArm, camera_intrinsics
+
+
+@pytest.mark.parametrize("rail", [False, True])
+def test_pinocchio_and_pybullet_agree(rail):
+    res = compare_engines(samples=200, seed=1, rail=rail)
+    # issue 4 bound; PyBullet's link poses come through float32-free double maths but its
+    # forward kinematics accumulates ~1e-8 m, far inside 1e-6
+    assert res.fk_position_max_m < 1e-6
+    assert res.fk_rotation_max_rad < 1e-6
+    assert res.inverse_dynamics_max_nm < 1e-6
+
+
+def test_position_control_reaches_an_ik_target():
+    base_T_tool = ik_analytic.pose_from_task([0.25, 0.08, 0.10], 0.8, 0.5)
+    q = ik_analytic.solve(*ik_analytic.task_from_pose(base_T_tool)).closest_to(np.zeros(5))
+    with PyBulletArm() as arm:
+        sent = arm.command_joints(q)
+        arm.wait(2.0)
+        np.testing.assert_allclose(arm.read_joints(), sent, atol=2e-3)
+        # tool pose from PyBullet against the closed-form target
+        pose = arm.tool_pose()
+        np.testing.assert_allclose(pose, base_T_tool, atol=2e-3)
+
+
+def test_cameras_render_headless():
+    with PyBulletArm() as arm:
+        arm.command_joints([0, 0.6, 0.8, 0.3, 0])
+        arm.wait(0.5)
+        fixed = arm.fixed_camera(width=160, height=120)
+        wrist = arm.wrist_camera(width=96, height=64)
+    assert fixed.shape == (120, 160, 3) and fixed.dtype == np.uint8
+    assert wrist.shape == (64, 96, 3)
+    # the arm is in view of the fixed camera: the image is not one flat colour
+    assert fixed.std() > 5
+    k = camera_intrinsics(160, 120, 50.0)
+    assert k[0, 2] == 80 and k[1, 1] == pytest.approx(60 / np.tan(np.radians(25)))
+
+
+def test_rail_moves_and_missing_rail_refuses():
+    from eyehand.robot.backends.base import BackendError
+
+    with PyBulletArm(rail=True) as arm:
+        arm.set_rail(0.2)
+        arm.wait(1.5)
+        assert arm.read_rail() == pytest.approx(0.2, abs=1e-3)
+        assert arm.tool_pose()[1, 3] == pytest.approx(0.2, abs=1e-3)
+    with PyBulletArm() as arm:
+        with pytest.raises(BackendError, match="rail"):
+            arm.set_rail(0.1)
