@@ -46,3 +46,15 @@ def test_bad_input_is_a_usage_error(capsys, argv, message):
 def test_invisible_goal(capsys):
     rc, _, err = run(capsys, "--goal", "0,0,-0.3,0,0,0")
     assert rc == 2 and "goal view" in err and "Traceback" not in err
+
+
+def test_servo_arm_json(capsys):
+    rc = main(["servo", "arm", "--backend", "kinematic", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["runs"] == 1 and d["within_2mm_1deg"] == 1
+    assert d["results"][0]["position_error_m"] < 2e-3
+
+
+def test_servo_arm_bad_tile(capsys):
+    assert main(["servo", "arm", "--tile", "20,1"]) == 2
+    assert "outside the 9x11 wall" in capsys.readouterr().err

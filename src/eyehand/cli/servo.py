@@ -97,8 +97,23 @@ def register(subparsers) -> None:
     sim.add_argument("--json", action="store_true", help="print the result as JSON")
     sim.set_defaults(func=_run_sim)
 
-    arm = sub.add_parser("arm", help="servo the arm's wrist camera to a tile of a rendered wall")
+    arm = sub.add_parser(
+        "arm", help="servo the arm's wrist camera to a tile of a rendered wall",
+        description="Eye-in-hand IBVS of the 5-DOF arm: the wrist camera's image of a rendered tiled "
+        "wall (0.42 m ahead of the base), the chosen tile's corners detected in it, the one-stage joint "
+        "law, stop at the grasp pre-pose (tool 8 cm from the tile, approach normal to the wall).",
+    )
     arm.add_argument("--backend", choices=("kinematic", "pybullet"), default="kinematic")
+    arm.add_argument("--tile", type=_tile, default=(4, 5), metavar="ROW,COL",
+                     help="tile of the 9x11 wall (default 4,5: straight ahead of the base)")
+    arm.add_argument("--law", choices=("one_stage", "two_stage"), default="one_stage",
+                     help="one-stage q̇ = −λ (L c_V_e e_J)⁺ e, or camera twist then arm pseudo-inverse")
+    arm.add_argument("--starts", type=_positive(int), default=1, help="random start postures to run (default 1)")
+    arm.add_argument("--seed", type=int, default=0, help="seed of the start postures")
+    arm.add_argument("--gain", type=_positive(float), default=2.0, help="λ in 1/s (default 2)")
+    arm.add_argument("--dt", type=_positive(float), default=0.05, help="control period in s (default 0.05)")
+    arm.add_argument("--tol", type=_positive(float), default=1e-8, help="stop when ‖s − s*‖² is below (default 1e-8)")
+    arm.add_argument("--max-iter", type=_positive(int), default=400)
     arm.add_argument("--json", action="store_true", help="print the result as JSON")
     arm.set_defaults(func=_run_arm)
 
@@ -138,6 +153,58 @@ def _run_sim(args) -> int:
     return 0 if result.converged else 1
 
 
+def _tile(text: str):
+    try:
+        row, col = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ROW,COL integers, got {text!r}") from None
+    return row, col
+
+
+def _make_backend(name: str, q0):
+    if name == "kinematic":
+        from eyehand.robot.backends.kinematic import KinematicArm
+
+        return KinematicArm(q0=q0)
+    try:
+        from eyehand.robot.backends.pybullet import PyBulletArm
+    except ImportError as exc:
+        raise RuntimeError(f"the pybullet backend is not available: {exc}") from None
+    return PyBulletArm(q0=q0)
+
+
 def _run_arm(args) -> int:
-    print("eyehand servo arm: not available yet", file=sys.stderr)
-    return 2
+    import numpy as np
+
+    from eyehand.loops.servo_arm import ArmServoConfig, goal_features, random_start_postures, servo_arm_to_tile
+    from eyehand.loops.wall import TiledWall
+
+    try:
+        wall = TiledWall()
+        config = ArmServoConfig(tile=args.tile, law=args.law, gain=args.gain, dt=args.dt, tol=args.tol,
+                                max_iter=args.max_iter)
+        wall.tile_centre_w(*args.tile)
+        goal = goal_features(wall, config)
+        starts = random_start_postures(np.random.default_rng(args.seed), wall, config, args.starts)
+    except ValueError as exc:
+        print(f"eyehand servo arm: {exc}", file=sys.stderr)
+        return 2
+    results = []
+    for q0 in starts:
+        try:
+            backend = _make_backend(args.backend, q0)
+        except RuntimeError as exc:
+            print(f"eyehand servo arm: {exc}", file=sys.stderr)
+            return 2
+        with backend as arm:
+            results.append(servo_arm_to_tile(arm, wall, config, goal=goal))
+    within = sum(r.converged and r.position_error <= 2e-3 and r.rotation_error <= math.radians(1.0) for r in results)
+    if args.json:
+        print(json.dumps({"schema_version": 1, "backend": args.backend, "runs": len(results),
+                          "within_2mm_1deg": within, "results": [r.to_dict() for r in results]}))
+    else:
+        for i, r in enumerate(results):
+            print(f"start {i}: {r.stop_reason} after {r.iterations} iterations; ‖s − s*‖² = {r.final_error:.2e}; "
+                  f"camera {1000 * r.position_error:.3f} mm, {math.degrees(r.rotation_error):.3f}° from the pre-pose")
+        print(f"{within}/{len(results)} within 2 mm and 1° ({args.backend} backend, {args.law})")
+    return 0 if within == len(results) else 1
