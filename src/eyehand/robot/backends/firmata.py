@@ -24,6 +24,7 @@ from eyehand.robot import model
 from eyehand.robot.backends import firmata_protocol as F
 from eyehand.robot.backends.base import ArmBackend, BackendError
 from eyehand.robot.backends.calibration import ArmCalibration, load_calibration
+from eyehand.robot.backends.feetech.bus import no_delay
 
 DEFAULT_BAUD = 57600
 # Servo.attach() starts every servo at 1500 µs (Arduino's DEFAULT_PULSE_WIDTH).
@@ -70,6 +71,7 @@ class FirmataBoard:
             port = serial.serial_for_url(url, baudrate=baudrate, timeout=0.01)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise FirmataPortError(f"cannot open Firmata port {url!r}: {exc}") from None
+        no_delay(port)
         return cls(port, timeout=timeout, tx_log=tx_log)
 
     def close(self) -> None:
@@ -202,6 +204,16 @@ class FirmataBackend(ArmBackend):
         self.sent_log: list[np.ndarray] = []  # every joint setpoint streamed (rad)
         self._readback = 0
 
+    @classmethod
+    def dry_run(cls, tx_log, calibration=None, **kw) -> "FirmataBackend":
+        """A backend whose bytes go to ``tx_log`` and whose replies come from an in-process
+        StandardFirmata stand-in: nothing is sent to any port."""
+        from eyehand.robot.backends.feetech.emulator import LoopbackPort
+        from eyehand.robot.backends.firmata_emulator import FirmataEmulator
+
+        board = FirmataBoard(LoopbackPort(FirmataEmulator().handle), tx_log=tx_log)
+        return cls(None, calibration, board=board, **kw)
+
     # -- link ----------------------------------------------------------------------------
     @property
     def pins(self) -> list[int]:
@@ -308,7 +320,7 @@ class FirmataBackend(ArmBackend):
         if not speed > 0:
             raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed}")
         target = self._clamp6(np.append(q, self._sent[5]))
-        self._stream(target, min(speed, self.max_speed) if max_speed is None else speed)
+        self._stream(target, speed)
         return target[:5].copy()
 
     def set_gripper(self, opening: float) -> float:

@@ -7,6 +7,7 @@ subclass whose message names the servo, the register and what went wrong.
 
 from __future__ import annotations
 
+import socket
 import time
 
 import serial
@@ -40,6 +41,14 @@ class ServoStatusError(BusError):
         super().__init__(f"servo {servo_id} reports error 0x{code:02x}: {', '.join(errors)}")
 
 
+def no_delay(port) -> None:
+    """Turn off Nagle's algorithm on a ``socket://`` port: a write that expects no reply
+    followed by another write would otherwise wait ~40 ms for a delayed TCP ACK."""
+    sock = getattr(port, "_socket", None)
+    if sock is not None:
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+
 class FeetechBus:
     """Transactions over a pyserial-like port (``read``, ``write``, ``reset_input_buffer``).
 
@@ -67,6 +76,7 @@ class FeetechBus:
             port = serial.serial_for_url(url, baudrate=baudrate, timeout=0.005)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise BusPortError(f"cannot open Feetech port {url!r}: {exc}") from None
+        no_delay(port)
         return cls(port, timeout=timeout, **kw)
 
     def close(self) -> None:

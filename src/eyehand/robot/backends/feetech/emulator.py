@@ -71,7 +71,7 @@ class EmulatedServo:
             step = max(-speed * dt, min(speed * dt, error))
             self._exact_position += step
             moving = abs(goal - self._exact_position) >= 0.5
-            self.set("Present_Velocity", int(round(step / dt)) if dt > 0 and moving else 0)
+            self.set("Present_Velocity", int(round(step / dt)) if 0 < dt < 1e9 and moving else 0)
         self.set("Present_Position", int(round(self._exact_position)))
         self.set("Moving", int(moving))
 
@@ -91,9 +91,11 @@ class FeetechEmulator:
     """Servos on one emulated bus. ``handle(bytes) -> bytes`` is the whole protocol;
     :meth:`serve` puts it on a TCP port for pyserial's ``socket://`` URL."""
 
-    def __init__(self, ids=(1, 2, 3, 4, 5, 6), positions=None, clock=time.monotonic, seed=0):
+    def __init__(self, ids=(1, 2, 3, 4, 5, 6), positions=None, clock=time.monotonic, seed=0,
+                 instant: bool = False):
         positions = positions or {}
         self.servos = {i: EmulatedServo(i, positions.get(i, 2048)) for i in ids}
+        self.instant = instant  # goals reached at once (dry runs), else at the servo's speed
         self.faults = Faults()
         self.received: list[bytes] = []   # every instruction frame, for byte checks
         self._clock = clock
@@ -107,7 +109,7 @@ class FeetechEmulator:
         now = self._clock()
         dt, self._last = now - self._last, now
         for servo in self.servos.values():
-            servo.advance(dt)
+            servo.advance(float("inf") if self.instant else dt)
 
     # -- protocol --------------------------------------------------------------------
     def handle(self, data: bytes) -> bytes:

@@ -1,0 +1,229 @@
+"""The SO-101's Feetech STS3215 servos as an :class:`~eyehand.robot.backends.base.ArmBackend`.
+
+Joint angles ↔ ticks through the per-joint calibration (clamped to the joint and tick
+limits here, in the driver). A move writes Goal_Velocity (the speed limit, in ticks/s) and
+Goal_Position to all servos in one sync-write each, then polls Present_Position until every
+joint has arrived; a servo that stops short, a timeout, a corrupt or unexpected reply, a
+lost port or a Ctrl-C ends the move. The safe state is then "hold" (each goal set to the
+position just read, so the servos stop where they are, not at the stale goal) or "relax"
+(torque off, broadcast). Further commands are refused until :meth:`connect` again.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from eyehand.robot import model
+from eyehand.robot.backends.base import ArmBackend, BackendError
+from eyehand.robot.backends.calibration import TICKS_PER_RAD, ArmCalibration, load_calibration
+from eyehand.robot.backends.feetech.bus import BusError, BusPortError, FeetechBus
+from eyehand.robot.backends.feetech.registers import STS3215_MODEL_NUMBER
+
+# A servo this close to its goal (ticks; 1 tick = 1.5 mrad) has arrived: the STS3215's
+# dead band is 1-2 ticks.
+ARRIVED_TICKS = 2
+
+
+class FeetechBackend(ArmBackend):
+    """Five STS3215 joints and an STS3215 gripper on one bus.
+
+    Parameters
+    ----------
+    port : str or None
+        Device (``/dev/ttyUSB0``) or pyserial URL (``socket://...``); None with ``bus``.
+    calibration : ArmCalibration or path, optional
+        Default: :func:`~eyehand.robot.backends.calibration.load_calibration` ("feetech").
+    max_speed : float
+        Default speed limit (rad/s).
+    timeout : float
+        Seconds to wait for a servo's reply.
+    on_fault : {"hold", "relax"}
+    bus : FeetechBus, optional
+        An already-open bus (tests, ``--dry-run``).
+    move_to_start : bool
+        Move slowly to the calibration's start pose in :meth:`connect`.
+    """
+
+    def __init__(self, port: str | None = None, calibration=None, *, baudrate=1_000_000,
+                 max_speed: float = 1.0, timeout: float = 0.5, on_fault: str = "hold",
+                 bus: FeetechBus | None = None, move_to_start: bool = True, tx_log=None,
+                 poll_hz: float = 50.0, sleep=time.sleep, clock=time.monotonic):
+        if on_fault not in ("hold", "relax"):
+            raise ValueError(f"on_fault must be 'hold' or 'relax', got {on_fault!r}")
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed}")
+        if port is None and bus is None:
+            raise ValueError("give a port (device path or URL) or an open bus")
+        self.calibration: ArmCalibration = (
+            calibration if isinstance(calibration, ArmCalibration)
+            else load_calibration("feetech", calibration))
+        self.port, self.baudrate, self.tx_log = port, baudrate, tx_log
+        self.max_speed, self.timeout, self.on_fault = float(max_speed), timeout, on_fault
+        self.move_to_start, self.poll_hz = move_to_start, float(poll_hz)
+        self.bus = bus
+        self._sleep, self._clock = sleep, clock
+        self.fault: str | None = None
+        self.sent_log: list[np.ndarray] = []
+        self._last_ticks: dict[int, int] = {}
+
+    @classmethod
+    def dry_run(cls, tx_log, calibration=None, **kw) -> "FeetechBackend":
+        """A backend whose bytes go to ``tx_log`` and whose replies come from an in-process
+        emulator (servos at their calibrated zero, reaching goals at once): nothing is sent
+        to any port."""
+        from eyehand.robot.backends.feetech.emulator import FeetechEmulator, LoopbackPort
+
+        cal = (calibration if isinstance(calibration, ArmCalibration)
+               else load_calibration("feetech", calibration))
+        emulator = FeetechEmulator(ids=[s.servo_id for s in cal.servos],
+                                   positions={s.servo_id: s.zero_ticks for s in cal.servos},
+                                   instant=True)
+        bus = FeetechBus(LoopbackPort(emulator.handle), tx_log=tx_log)
+        return cls(None, cal, bus=bus, **kw)
+
+    @property
+    def ids(self) -> list[int]:
+        return [s.servo_id for s in self.calibration.servos]
+
+    # -- link ----------------------------------------------------------------------------
+    def connect(self) -> None:
+        self.fault = None
+        try:
+            if self.bus is None:
+                self.bus = FeetechBus.open(self.port, self.baudrate, self.timeout, tx_log=self.tx_log)
+            for servo in self.calibration.servos:
+                found = self.bus.ping(servo.servo_id)
+                if found != STS3215_MODEL_NUMBER:
+                    raise BusError(f"servo id {servo.servo_id} ({servo.name}) is model {found}, "
+                                   f"expected STS3215 ({STS3215_MODEL_NUMBER})")
+            present = self.bus.sync_read("Present_Position", self.ids)
+            # Goal := present before torque on, so enabling torque does not jump.
+            self.bus.sync_write("Goal_Position", present)
+            for servo_id in self.ids:
+                self.bus.write(servo_id, "Torque_Enable", 1)
+            self._last_ticks = present
+            if self.move_to_start:
+                self._move(np.asarray(self.calibration.start_pose), self.calibration.start_speed)
+        except BusError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: BaseException):
+        self.fault = str(exc)
+        state = self.safe_state()
+        raise BackendError(f"feetech: {exc}; {state}") from None
+
+    def safe_state(self) -> str:
+        """Hold where the servos are now, or relax; say which (best effort)."""
+        if self.bus is None:
+            return "not connected"
+        try:
+            if self.on_fault == "relax":
+                self.bus.write(0xFE, "Torque_Enable", 0)
+                return "servos relaxed (torque off)"
+            present = self.bus.sync_read("Present_Position", self.ids)
+            self.bus.sync_write("Goal_Position", present)
+            return "servos holding where they stopped"
+        except BusPortError:
+            return "port lost: servos keep their last goal (STS3215 has no link watchdog)"
+        except BusError:
+            return "servos holding their last goal (could not read positions)"
+
+    def _require(self) -> FeetechBus:
+        if self.fault is not None:
+            raise BackendError(f"feetech: link failed earlier ({self.fault}); reconnect first")
+        if self.bus is None:
+            raise BackendError("feetech: not connected (call connect() or use `with`)")
+        return self.bus
+
+    # -- motion --------------------------------------------------------------------------
+    def ticks_for(self, q: np.ndarray) -> dict[int, int]:
+        return {s.servo_id: s.ticks_from_angle(a) for s, a in zip(self.calibration.joints, q)}
+
+    def _move(self, q: np.ndarray, speed: float) -> np.ndarray:
+        bus = self.bus
+        q = self.calibration.clamp(q)
+        goals = self.ticks_for(q)
+        ids = list(goals)
+        velocity = max(1, min(int(round(speed * TICKS_PER_RAD)), 32767))
+        try:
+            bus.sync_write("Goal_Velocity", {i: velocity for i in ids})
+            bus.sync_write("Goal_Position", goals)
+            self.sent_log.append(q.copy())
+            start = self._last_ticks or bus.sync_read("Present_Position", ids)
+            distance = max(abs(goals[i] - start.get(i, goals[i])) for i in ids)
+            # Generous: twice the time at the commanded speed, plus a second to get going.
+            deadline = self._clock() + 2.0 * distance / velocity + 1.0
+            while True:
+                present = bus.sync_read("Present_Position", ids)
+                self._last_ticks.update(present)
+                if all(abs(present[i] - goals[i]) <= ARRIVED_TICKS for i in ids):
+                    return q
+                if self._clock() > deadline:
+                    late = [f"{s.name} at {present[s.servo_id]} (goal {goals[s.servo_id]})"
+                            for s in self.calibration.joints
+                            if abs(present[s.servo_id] - goals[s.servo_id]) > ARRIVED_TICKS]
+                    raise BusError(f"move did not finish: {', '.join(late)} ticks")
+                self._sleep(1.0 / self.poll_hz)
+        except BusError as exc:
+            self._fail(exc)
+        except KeyboardInterrupt:
+            self.fault = "interrupted (Ctrl-C)"
+            self.safe_state()
+            raise
+
+    def command_joints(self, q: np.ndarray, max_speed: float | None = None) -> np.ndarray:
+        """Move to ``q`` (clamped) at ``max_speed``; block until every joint arrives."""
+        self._require()
+        q = model.check_joints(q)
+        speed = self.max_speed if max_speed is None else float(max_speed)
+        if not speed > 0:
+            raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed}")
+        return self._move(q, speed).copy()
+
+    def set_gripper(self, opening: float) -> float:
+        """Send the gripper goal; do not wait (a gripper may stop on what it holds)."""
+        bus = self._require()
+        g = self.calibration.gripper
+        lo, hi = g.angle_range()
+        opening = float(min(max(opening, lo), hi))
+        try:
+            bus.write(g.servo_id, "Goal_Position", g.ticks_from_angle(opening))
+        except BusError as exc:
+            self._fail(exc)
+        return opening
+
+    def read_joints(self) -> np.ndarray:
+        bus = self._require()
+        try:
+            present = bus.sync_read("Present_Position", [s.servo_id for s in self.calibration.joints])
+        except BusError as exc:
+            self._fail(exc)
+        self._last_ticks.update(present)
+        return np.array([s.angle_from_ticks(present[s.servo_id]) for s in self.calibration.joints])
+
+    def hold(self) -> None:
+        bus = self._require()
+        try:
+            present = bus.sync_read("Present_Position", self.ids)
+            bus.sync_write("Goal_Position", present)
+            for servo_id in self.ids:
+                bus.write(servo_id, "Torque_Enable", 1)
+        except BusError as exc:
+            self._fail(exc)
+
+    def relax(self) -> None:
+        bus = self._require()
+        try:
+            for servo_id in self.ids:
+                bus.write(servo_id, "Torque_Enable", 0)
+        except BusError as exc:
+            self._fail(exc)
+
+    def close(self) -> None:
+        if self.bus is not None:
+            if self.fault is None and self.on_fault == "relax":
+                self.safe_state()
+            self.bus.close()
+            self.bus = None
