@@ -32,9 +32,9 @@ N_COMMANDS = 100
 # The Servo library times pulses with Timer1 at 0.5 µs per tick; its compare ISR runs a few
 # cycles (16 per µs) after the match. Now and then Timer0's millis() or the UART interrupt
 # is running at that moment and one edge comes up to ~7 µs late (seen in the simulator;
-# the same happens on a real Uno), so a command is judged on the median of 3 pulses.
+# the same happens on a real Uno), so a command is judged on the median of 5 pulses.
 TOL_US = 2.0
-N_PULSES = 3
+N_PULSES = 5
 CAL = load_calibration("firmata", default_path("firmata"))
 PINS = [s.pin for s in CAL.servos]
 
