@@ -185,3 +185,17 @@ def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None) 
                for j in range(5) if not limits[j, 0] <= row[j] <= limits[j, 1]]
         parts.append(f"{b}/{e}: " + ", ".join(bad))
     return IKSolution(np.empty((0, 5)), (), "joint limits: " + "; ".join(parts))
+
+
+def solve_path(poses: np.ndarray, q_start: np.ndarray) -> np.ndarray:
+    """Joint path ``(N, 5)`` through poses ``(N, 4, 4)``, each the solution nearest the
+    previous one (so the path stays on one branch); raises ``ValueError`` naming the
+    first unreachable pose."""
+    q_prev = np.asarray(q_start, dtype=float)
+    out = np.empty((len(poses), 5))
+    for k, pose in enumerate(poses):
+        sol = solve(*task_from_pose(pose))
+        if not sol.ok:
+            raise ValueError(f"pose {k} of {len(poses)} unreachable: {sol.reason}")
+        q_prev = out[k] = sol.closest_to(q_prev)
+    return out

@@ -156,8 +156,9 @@ class PyBulletArm(ArmBackend):
 
     # -- ArmBackend ---------------------------------------------------------------------
     def connect(self) -> None:
-        self.session = PyBulletSession(rail=self.rail, gui=self.gui, time_step=self.time_step,
-                                       urdf_damping=True)
+        # No URDF joint damping: PyBullet applies it explicitly, and 0.6 N·m·s/rad on the
+        # light jaw and roll links (no armature here) is unstable at any usable time step.
+        self.session = PyBulletSession(rail=self.rail, gui=self.gui, time_step=self.time_step)
         self.session.reset_joints(self.q0)
         self._targets = self.q0.copy()
         self._apply_position_targets()
