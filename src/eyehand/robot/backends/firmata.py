@@ -246,6 +246,8 @@ class FirmataBackend(ArmBackend):
     def _fail(self, exc: BaseException):
         """Record the fault, put the servos in the safe state, raise one clear error."""
         self.fault = str(exc)
+        if self.board is None:
+            raise BackendError(f"firmata: {exc}; nothing was sent") from None
         self.safe_state()
         raise BackendError(f"firmata: {exc}; servos "
                            f"{'relaxed' if self.on_fault == 'relax' else 'holding'}") from None
@@ -330,6 +332,20 @@ class FirmataBackend(ArmBackend):
         target = self._clamp6(target)
         self._stream(target, model.GRIPPER_VELOCITY_LIMIT)
         return float(target[5])
+
+    def jog_servo(self, index: int, us: int) -> int:
+        """Calibration: put servo ``index`` (0..4 joints, 5 gripper) at pulse ``us``,
+        clamped to its pulse limits only (the zero is what is being found); return it."""
+        board = self._require()
+        servo = self.calibration.servos[index]
+        us = int(min(max(us, servo.min_us), servo.max_us))
+        try:
+            board.write_us({servo.pin: us})
+            self._confirm(servo.pin)
+        except FirmataError as exc:
+            self._fail(exc)
+        self._sent[index] = servo.angle_from_pulse(us)
+        return us
 
     def read_joints(self) -> np.ndarray:
         """Joint angles from the board's pin state (the pulse it is generating: hobby

@@ -117,7 +117,7 @@ class FeetechBackend(ArmBackend):
     def safe_state(self) -> str:
         """Hold where the servos are now, or relax; say which (best effort)."""
         if self.bus is None:
-            return "not connected"
+            return "nothing was sent"
         try:
             if self.on_fault == "relax":
                 self.bus.write(0xFE, "Torque_Enable", 0)
@@ -202,6 +202,14 @@ class FeetechBackend(ArmBackend):
             self._fail(exc)
         self._last_ticks.update(present)
         return np.array([s.angle_from_ticks(present[s.servo_id]) for s in self.calibration.joints])
+
+    def read_servo_ticks(self, index: int) -> int:
+        """Calibration: raw Present_Position of servo ``index`` (0..4 joints, 5 gripper)."""
+        bus = self._require()
+        try:
+            return bus.read(self.calibration.servos[index].servo_id, "Present_Position")
+        except BusError as exc:
+            self._fail(exc)
 
     def hold(self) -> None:
         bus = self._require()
