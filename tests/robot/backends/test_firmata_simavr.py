@@ -202,3 +202,35 @@ def test_stall_then_port_gone(uno):
     with pytest.raises(BackendError, match="firmata: .*(serial port failed|no answer)"):
         arm.command_joints(np.full(5, -0.5), max_speed=0.5)
     arm.close()
+
+
+def test_visual_servo_loop_runs_on_the_simulated_board(uno):
+    """The wrist-camera IBVS loop (eyehand.loops, images from the renderer) steering the
+    arm through our host and the real firmware; the pulses follow its last command."""
+    loops = pytest.importorskip("eyehand.loops.servo_arm", reason="eyehand.loops not built yet")
+    from eyehand.loops.wall import TiledWall
+
+    wall, config = TiledWall(), loops.ArmServoConfig()
+    goal = loops.goal_features(wall, config)
+    q0 = loops.random_start_postures(np.random.default_rng(0), wall, config, 1)[0]
+    arm = FirmataBackend(uno.pty, CAL, timeout=5.0)
+    arm.connect()
+    arm.command_joints(q0, max_speed=2.0)
+    n0 = len(arm.sent_log)
+    result = loops.servo_arm_to_tile(arm, wall, config, goal=goal)
+    commands = np.array(arm.sent_log[n0:])
+    ranges = CAL.joint_ranges()
+    assert len(commands) >= result.iterations > 10
+    assert np.all((commands >= ranges[:, 0]) & (commands <= ranges[:, 1]))
+    # Pulses are whole µs: 1/590.79 rad = 1.7 mrad per joint, so the arm cannot land
+    # exactly; at most half a step on each of 4 pitch/yaw joints over a <= 0.41 m lever
+    # (shoulder to tool) is 4 * 0.85e-3 * 0.41 = 1.4 mm.
+    assert result.position_error < 1.4e-3, result.stop_reason
+    widths = measured(uno)
+    for servo, us in zip(CAL.joints, arm.pulses_for(np.append(commands[-1], arm._sent[5])).values()):
+        assert abs(widths[servo.pin] - us) <= TOL_US
+    print(f"\nservo loop on simavr: {result.iterations} iterations, {len(commands)} joint "
+          f"setpoints sent, {result.stop_reason}; tool {result.position_error * 1e3:.3f} mm, "
+          f"{result.rotation_error:.2e} rad from the pre-grasp pose; first "
+          f"{np.round(commands[0], 4).tolist()}, last {np.round(commands[-1], 4).tolist()} rad")
+    arm.close()
