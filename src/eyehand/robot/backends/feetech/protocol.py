@@ -75,7 +75,10 @@ def encode_packet(servo_id: int, code: int, params: bytes | list[int] = b"") -> 
     params : bytes or list of int
         Parameter bytes, each 0..255.
     """
-    params = bytes(_check_byte("parameter byte", p) for p in params)
+    try:
+        params = bytes(params)
+    except (ValueError, TypeError):
+        raise ValueError(f"parameter bytes must be integers 0..255, got {list(params)}") from None
     _check_byte("servo_id", servo_id, BROADCAST_ID)
     body = bytes([servo_id, len(params) + 2, _check_byte("code", code)]) + params
     if len(body) + 3 > MAX_PACKET_LEN:
@@ -97,12 +100,13 @@ def write_packet(servo_id: int, address: int, data: bytes | list[int]) -> bytes:
 
 def sync_write_packet(address: int, length: int, data: dict[int, bytes]) -> bytes:
     """One broadcast write of ``length`` bytes at ``address`` to each ``{id: data}``."""
-    params = [address, length]
+    params = bytearray((address, length))
     for servo_id, chunk in data.items():
         if len(chunk) != length:
             raise ValueError(f"sync-write data for id {servo_id} has {len(chunk)} bytes, "
                              f"expected {length}")
-        params += [servo_id, *chunk]
+        params.append(servo_id)
+        params += chunk
     return encode_packet(BROADCAST_ID, SYNC_WRITE, params)
 
 
