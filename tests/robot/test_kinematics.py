@@ -48,7 +48,11 @@ def test_batch_equals_single():
     q, valid, reason = ik_analytic.solve_batch(p, [t[1] for t in tasks], [t[2] for t in tasks])
     assert np.all(reason == ik_analytic.OK)
     for i, t in enumerate(tasks):
-        np.testing.assert_allclose(ik_analytic.solve(*t).solutions, q[i][valid[i]], atol=0)
+        single = ik_analytic.solve(*t)
+        # scalar math and numpy may differ in the last bit
+        np.testing.assert_allclose(single.solutions, q[i][valid[i]], atol=1e-12)
+        names = [f"{b}/{e}" for (b, e), ok in zip(ik_analytic.BRANCHES, valid[i]) if ok]
+        assert list(single.branches) == names
 
 
 def test_task_pose_round_trip():

@@ -20,6 +20,7 @@ The same algebra runs vectorised over ``(N,)`` targets in :func:`solve_batch`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,35 +156,80 @@ def solve_batch(p, pitch, roll, limits: np.ndarray | None = None):
     return q, valid, reason
 
 
+_LIMIT_LIST = arm.JOINT_LIMITS.tolist()
+
+
+def _wrap_scalar(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def _solve_scalar(x: float, y: float, z: float, pitch: float, roll: float, limits) -> tuple:
+    """The algebra of :func:`solve_batch` for one target in plain floats (no array
+    overhead); returns ``(rows, reach_ok)`` with rows ``[(branch, q, inside)]``."""
+    l2, l3, lt, h = arm.UPPER_ARM, arm.FOREARM, arm.WRIST_TO_TOOL, arm.SHOULDER_HEIGHT
+    r = math.hypot(x, y)
+    alpha = math.atan2(y, x) if r > _ON_AXIS else 0.0
+    radial = r - lt * math.cos(pitch)
+    v = z + lt * math.sin(pitch) - h
+    cos_q3 = (radial * radial + v * v - l2 * l2 - l3 * l3) / (2 * l2 * l3)
+    if abs(cos_q3) > 1 + 1e-12:
+        return [], False
+    q3_mag = math.acos(max(-1.0, min(1.0, cos_q3)))
+    rows = []
+    for name, (base, elbow) in zip(("front/up", "front/down", "back/up", "back/down"), BRANCHES):
+        s = 1.0 if base == "front" else -1.0
+        q1 = alpha if base == "front" else _wrap_scalar(alpha + math.pi)
+        q3 = q3_mag if elbow == "up" else -q3_mag
+        q2 = math.atan2(s * radial, v) - math.atan2(l3 * math.sin(q3), l2 + l3 * math.cos(q3))
+        q4 = _wrap_scalar(s * (pitch + math.pi / 2) - q2 - q3)
+        q5 = _wrap_scalar(roll if base == "front" else roll - math.pi)
+        if q5 > limits[4][1]:
+            q5 -= 2 * math.pi
+        elif q5 < limits[4][0]:
+            q5 += 2 * math.pi
+        q = (q1, _wrap_scalar(q2), q3, q4, q5)
+        inside = all(lo <= qi <= hi for qi, (lo, hi) in zip(q, limits))
+        rows.append((name, q, inside))
+    return rows, True
+
+
 def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None) -> IKSolution:
     """Every valid joint solution of one target, or the reason there is none.
 
-    See :func:`solve_batch` for the algebra and :data:`BRANCHES` for the branch order.
+    Same algebra and branch order (:data:`BRANCHES`) as :func:`solve_batch`, in scalar
+    floats so that one call costs microseconds.
     """
-    p = np.asarray(p, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    try:
+        x, y, z = (float(c) for c in p)
+        pitch, roll = float(pitch), float(roll)
+    except (TypeError, ValueError):
+        raise ValueError(f"p must be a finite (3,) tool point in m, got {p!r}") from None
+    if not all(map(math.isfinite, (x, y, z))):
         raise ValueError(f"p must be a finite (3,) tool point in m, got {p!r}")
-    if not (np.isfinite(pitch) and np.isfinite(roll)):
+    if not (math.isfinite(pitch) and math.isfinite(roll)):
         raise ValueError(f"pitch and roll must be finite, got {pitch}, {roll}")
-    limits = arm.JOINT_LIMITS if limits is None else np.asarray(limits, dtype=float)
-    q, valid, code = solve_batch(p[None], [pitch], [roll], limits)
-    q, valid = q[0], valid[0]
-    names = tuple(f"{b}/{e}" for (b, e), ok in zip(BRANCHES, valid) if ok)
-    if valid.any():
-        return IKSolution(q[valid], names, None)
-    if code[0] == OUT_OF_REACH:
+    if limits is None:
+        limits, limit_list = arm.JOINT_LIMITS, _LIMIT_LIST
+    else:
+        limits = np.asarray(limits, dtype=float)
+        limit_list = limits.tolist()
+    rows, reach = _solve_scalar(x, y, z, pitch, roll, limit_list)
+    good = [(name, q) for name, q, inside in rows if inside]
+    if good:
+        return IKSolution(np.array([q for _, q in good]), tuple(n for n, _ in good), None)
+    if not reach:
         lt, h = arm.WRIST_TO_TOOL, arm.SHOULDER_HEIGHT
-        radial = np.hypot(p[0], p[1]) - lt * np.cos(pitch)
-        dist = np.hypot(radial, p[2] + lt * np.sin(pitch) - h)
+        radial = math.hypot(x, y) - lt * math.cos(pitch)
+        dist = math.hypot(radial, z + lt * math.sin(pitch) - h)
         reason = (f"out of reach: with pitch {pitch:.4g} rad the wrist point is {dist:.4f} m "
                   f"from the shoulder axis; upper arm + forearm reach "
                   f"[{abs(arm.UPPER_ARM - arm.FOREARM):.4f}, {arm.UPPER_ARM + arm.FOREARM:.4f}] m")
         return IKSolution(np.empty((0, 5)), (), reason)
     parts = []
-    for (b, e), row in zip(BRANCHES, q):
+    for name, row, _ in rows:
         bad = [f"{arm.JOINT_NAMES[j]} {row[j]:.4f} outside [{limits[j, 0]:.4g}, {limits[j, 1]:.4g}]"
                for j in range(5) if not limits[j, 0] <= row[j] <= limits[j, 1]]
-        parts.append(f"{b}/{e}: " + ", ".join(bad))
+        parts.append(f"{name}: " + ", ".join(bad))
     return IKSolution(np.empty((0, 5)), (), "joint limits: " + "; ".join(parts))
 
 
