@@ -160,7 +160,18 @@ def make_fracture(rng: np.random.Generator, face_mm: tuple[float, float],
     min_seg = max(0.5, min(fw, fh) / 90.0)
     hurst = rng.uniform(0.55, 0.85)
     clip_lo, clip_hi = np.array(bounds[:2]), np.array(bounds[2:])
-    main = np.clip(_midpoint_displace(rng, a, b, rng.uniform(0.12, 0.25), hurst, min_seg), clip_lo, clip_hi)
+
+    def fracture(p, q, roughness):
+        # A line that wanders out of the face is redrawn calmer rather than clipped, as
+        # clipping would leave straight runs along the face border.
+        for _ in range(4):
+            pts = _midpoint_displace(rng, p, q, roughness, hurst, min_seg)
+            if ((pts >= clip_lo) & (pts <= clip_hi)).all():
+                return pts
+            roughness *= 0.5
+        return np.clip(pts, clip_lo, clip_hi)
+
+    main = fracture(a, b, rng.uniform(0.12, 0.25))
     wmin, wmax = width_mm
     # Width: a smooth random profile along the arc length, spanning part of [wmin, wmax].
     s = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(main, axis=0), axis=1))])
@@ -179,7 +190,7 @@ def make_fracture(rng: np.random.Generator, face_mm: tuple[float, float],
         end = np.clip(end, clip_lo, clip_hi)
         if np.linalg.norm(end - main[k]) < 4 * min_seg:
             continue
-        br = np.clip(_midpoint_displace(rng, main[k], end, rng.uniform(0.1, 0.2), hurst, min_seg), clip_lo, clip_hi)
+        br = fracture(main[k], end, rng.uniform(0.1, 0.2))
         branches.append(br)
         widths.append(np.linspace(max(wmin, 0.8 * main_w[k]), wmin, len(br)))
     seg_len = [np.linalg.norm(np.diff(p, axis=0), axis=1) for p in branches]
