@@ -265,6 +265,8 @@ def generate_wall(seed: int, style: WallStyle | None = None, **overrides) -> Syn
     grout = rng.uniform(*style.grout_fraction) * min(tile_w, tile_h)
     n_cols = rng.integers(style.cols_visible[0], style.cols_visible[1] + 1)
     pitch_x, pitch_y = tile_w + grout, tile_h + grout
+    # At least 2.5 rows in view too, so a photo always shows 2 x 2 whole tiles or more.
+    n_cols = max(n_cols, int(np.ceil(2.5 * pitch_y / pitch_x * W / H)))
 
     # Camera pose: optical axis through a wall point, tilted by up to tilt_deg, rolled.
     hfov = np.radians(style.hfov_deg)

@@ -189,19 +189,31 @@ def _intersections(i_lines: dict, j_lines: dict):
     return np.array(lat, float), np.array(img, float)
 
 
-def _coarse(gray: np.ndarray, max_side: int):
+def _edge_map(small: np.ndarray) -> np.ndarray:
+    # Thresholds from the gradient distribution rather than the intensity median: thin
+    # grout on a bright wall has gradients far below the median intensity.
+    small = cv2.GaussianBlur(small, (0, 0), 1.0)
+    gx = cv2.Sobel(small, cv2.CV_32F, 1, 0)
+    gy = cv2.Sobel(small, cv2.CV_32F, 0, 1)
+    high = float(max(40.0, np.percentile(cv2.magnitude(gx, gy), 93)))
+    return canny(small, low=0.4 * high, high=high)
+
+
+def _ridge_map(small: np.ndarray) -> np.ndarray:
+    # Thin grout (1-3 px) is seen better as a ridge (top-hat) than as two edges.
+    se = cv2.getStructuringElement(cv2.MORPH_RECT, (7, 7))
+    ridge = np.maximum(cv2.morphologyEx(small, cv2.MORPH_TOPHAT, se), cv2.morphologyEx(small, cv2.MORPH_BLACKHAT, se))
+    return (ridge > max(15.0, float(np.percentile(ridge, 93)))).astype(np.uint8) * 255
+
+
+def _coarse(gray: np.ndarray, max_side: int, ridges: bool = False):
     H, W = gray.shape
     f = min(1.0, max_side / max(H, W))
     small = cv2.resize(gray, (int(round(W * f)), int(round(H * f))), interpolation=cv2.INTER_AREA) if f < 1 else gray
     h, w = small.shape
     # Thresholds from the gradient distribution rather than the intensity median: thin
     # grout on a bright wall has gradients far below the median intensity.
-    small = cv2.GaussianBlur(small, (0, 0), 1.0)
-    gx = cv2.Sobel(small, cv2.CV_32F, 1, 0)
-    gy = cv2.Sobel(small, cv2.CV_32F, 0, 1)
-    mag = cv2.magnitude(gx, gy)
-    high = float(max(40.0, np.percentile(mag, 93)))
-    edges = canny(small, low=0.4 * high, high=high)
+    edges = _edge_map(small) if not ridges else _ridge_map(small)
     lines = hough_lines(edges, rho=1.0, theta=np.pi / 360, threshold=int(0.22 * min(h, w)))
     if len(lines) > 400:
         lines = lines[:400]
@@ -339,7 +351,17 @@ def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
         With the reason, when no lattice of grout lines is found.
     """
     Himg, Wimg = gray.shape
-    H0, i_idx, j_idx = _coarse(gray, max_side)
+    try:
+        return _fit(gray, _coarse(gray, max_side), Wimg, Himg)
+    except GridNotFound as first:
+        try:
+            return _fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg)
+        except GridNotFound:
+            raise first from None
+
+
+def _fit(gray, coarse, Wimg, Himg) -> Grid:
+    H0, i_idx, j_idx = coarse
     i_range = (i_idx[0], i_idx[-1])
     j_range = (j_idx[0], j_idx[-1])
     g32 = gray.astype(np.float32)

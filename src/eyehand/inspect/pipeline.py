@@ -1,0 +1,228 @@
+"""Inspect one wall photo: lattice, tile faces, crack maps, measurements, decisions.
+
+:func:`inspect_image` works on an array, :func:`inspect_path` on a file; both are pure
+functions of their input and an :class:`InspectConfig`, so the same call runs in-process,
+in a process pool or on a Dask worker.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, replace
+
+import cv2
+import numpy as np
+from PIL import Image
+
+from eyehand.inspect.cracks import CrackDetectorParams, crack_mask, crack_score_map
+from eyehand.inspect.grid import Grid, GridNotFound, find_grid
+from eyehand.inspect.quantify import CrackStats, quantify
+from eyehand.inspect.result import ImageResult, TileResult
+from eyehand.vision.color import to_gray
+from eyehand.vision.io import ImageError, load_image
+from eyehand.vision.metrics import mse, psnr
+
+LAYOUTS = ("auto", "wall", "single")
+MIN_IMAGE_SIDE = 16
+
+
+@dataclass(frozen=True)
+class InspectConfig:
+    """Options of an inspection; the defaults are the documented decision thresholds.
+
+    A tile is marked ``replace`` when its cracks add up to at least
+    ``min_crack_length_mm``, or, when ``psnr_threshold_db`` is set, when its PSNR against
+    the reference tile falls below it.
+    """
+
+    layout: str = "auto"
+    tile_size_mm: tuple[float, float] = (100.0, 100.0)
+    detector: str = "classical"
+    min_crack_length_mm: float = 8.0
+    psnr_threshold_db: float | None = None
+    reference: str | None = None  # path of a known-good tile photo
+    work_side: int = 1600  # JPEGs larger than this are decoded at 1/2, 1/4 ... scale
+
+    def __post_init__(self):
+        if self.layout not in LAYOUTS:
+            raise ValueError(f"layout must be one of {LAYOUTS}, got {self.layout!r}")
+        w, h = self.tile_size_mm
+        if not (w > 0 and h > 0):
+            raise ValueError(f"tile_size_mm must be positive, got {self.tile_size_mm}")
+        object.__setattr__(self, "tile_size_mm", (float(w), float(h)))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _rectify(image: np.ndarray, corners: np.ndarray, size: tuple[int, int]):
+    """Warp the quadrilateral ``corners`` (TL, TR, BR, BL) to a ``size`` = (w, h) crop.
+
+    Returns the crop, a validity mask (pixels that came from inside the image) and the
+    3×3 homography from crop pixels to image pixels.
+    """
+    w, h = size
+    crop_pts = np.float32([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
+    image_from_crop = cv2.getPerspectiveTransform(crop_pts, corners.astype(np.float32))
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    crop = cv2.warpPerspective(image, image_from_crop, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
+    H, W = image.shape[:2]
+    ones = np.full((H, W), 255, np.uint8)
+    valid = cv2.warpPerspective(ones, image_from_crop, (w, h), flags=flags, borderValue=0) > 127
+    return crop, valid, image_from_crop
+
+
+def _reference_tile(path: str, size: tuple[int, int]) -> np.ndarray:
+    ref = load_image(path, as_gray=True)
+    return cv2.resize(ref, size, interpolation=cv2.INTER_AREA)
+
+
+def _decide(stats: CrackStats, p: float | None, config: InspectConfig) -> tuple[str, tuple[str, ...]]:
+    reasons = []
+    if stats.length_mm >= config.min_crack_length_mm:
+        reasons.append(f"crack {stats.length_mm:.1f} mm >= {config.min_crack_length_mm:g} mm")
+    if config.psnr_threshold_db is not None and p is not None and p < config.psnr_threshold_db:
+        reasons.append(f"PSNR {p:.1f} dB < {config.psnr_threshold_db:g} dB")
+    return ("replace" if reasons else "ok"), tuple(reasons)
+
+
+def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, path: str = "<array>", scale: float = 1.0, **options) -> ImageResult:
+    """Inspect one wall photo given as an array.
+
+    Parameters
+    ----------
+    image : (H, W) uint8 gray or (H, W, 3) uint8 BGR ndarray
+    config : InspectConfig, optional
+        Or give its fields as keyword ``options``.
+    path : str
+        Name reported for the image.
+    scale : float
+        Size of the original photo over the size of ``image`` (when it was decoded at a
+        reduced size); corners are reported in the original's pixels.
+
+    Returns
+    -------
+    ImageResult
+        ``status`` is ``"error"`` (with the reason) when no tile grid is found under
+        ``layout="wall"`` or the image is too small to inspect.
+    """
+    t0 = time.perf_counter()
+    config = config or InspectConfig(**options)
+    gray = to_gray(image)
+    Hh, Ww = gray.shape
+    full_size = (int(round(Ww * scale)), int(round(Hh * scale)))
+    if min(Hh, Ww) < MIN_IMAGE_SIDE:
+        return ImageResult(path, "error", f"image is {Ww}x{Hh} pixels, too small to inspect (needs {MIN_IMAGE_SIDE}x{MIN_IMAGE_SIDE})", image_size=full_size)
+
+    grid: Grid | None = None
+    note = None
+    if config.layout in ("auto", "wall"):
+        try:
+            grid = find_grid(gray)
+        except GridNotFound as exc:
+            if config.layout == "wall":
+                return ImageResult(path, "error", f"no tile grid found ({exc})", layout="wall", image_size=full_size)
+            note = f"no tile grid found ({exc}); inspected as a single tile"
+    if grid is not None:
+        cells = grid.cells()
+        layout = "wall"
+        note = note or ("tile grid found" if config.layout == "auto" else None)
+        corners_list = [(c.row, c.col, c.corners, c.partial) for c in cells]
+    else:
+        layout = "single"
+        corners_list = [(0, 0, np.array([[-0.5, -0.5], [Ww - 0.5, -0.5], [Ww - 0.5, Hh - 0.5], [-0.5, Hh - 0.5]]), False)]
+
+    tw, th = config.tile_size_mm
+    params = CrackDetectorParams()
+    crops = []
+    for row, col, corners, partial in corners_list:
+        area = abs(cv2.contourArea(corners.astype(np.float32)))
+        ppm = float(np.sqrt(area / (tw * th)))
+        size = (max(8, int(round(tw * ppm))), max(8, int(round(th * ppm))))
+        if layout == "single":
+            crop, valid, image_from_crop = gray, np.ones_like(gray, bool), np.eye(3)
+        else:
+            crop, valid, image_from_crop = _rectify(gray, corners, size)
+        crops.append((row, col, corners, partial, ppm, crop, valid, image_from_crop))
+
+    # Reference for MSE/PSNR: a user's good tile, or the median of all full tiles.
+    full = [c[5] for c in crops if not c[3]] or [c[5] for c in crops]
+    ref_size = tuple(int(np.median([c.shape[1 - k] for c in full])) for k in range(2))
+    if config.reference:
+        reference = _reference_tile(config.reference, ref_size)
+    elif len(full) >= 3:
+        stack = np.stack([cv2.resize(c, ref_size, interpolation=cv2.INTER_AREA) for c in full])
+        reference = np.median(stack, axis=0).astype(np.uint8)
+    else:
+        reference = None
+
+    mask_full = np.zeros((Hh, Ww), bool)
+    tiles = []
+    for row, col, corners, partial, ppm, crop, valid, image_from_crop in crops:
+        score = crack_score_map(crop, detector=config.detector)
+        if not valid.all():
+            score = np.where(cv2.erode(valid.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0, score, 0)
+        m = crack_mask(score, crop, params)
+        stats = quantify(m, ppm)
+        if scale != 1.0:  # pixel measures in the original photo's pixels
+            stats = replace(stats, length_px=stats.length_px * scale, mean_width_px=stats.mean_width_px * scale,
+                            max_width_px=stats.max_width_px * scale)
+        if reference is not None:
+            c = cv2.resize(crop, ref_size, interpolation=cv2.INTER_AREA)
+            e, p = mse(c, reference), psnr(c, reference, data_range=255)
+        else:
+            e, p = None, None
+        decision, reasons = _decide(stats, p, config)
+        if m.any():
+            back = cv2.warpPerspective(m.astype(np.uint8), image_from_crop, (Ww, Hh), flags=cv2.INTER_NEAREST) if layout == "wall" else m.astype(np.uint8)
+            mask_full |= back > 0
+        tiles.append(
+            TileResult(
+                row=row, col=col, corners=(corners + 0.5) * scale - 0.5, partial=partial,
+                decision=decision, crack=stats, mse=e, psnr=p, score_max=float(score.max()),
+                px_per_mm=ppm * scale, reasons=reasons,
+            )
+        )
+    grid_info = {
+        "rows": (max(t.row for t in tiles) + 1) if tiles else 0,
+        "cols": (max(t.col for t in tiles) + 1) if tiles else 0,
+    }
+    if grid is not None:
+        grid_info.update(light_grout=grid.light_grout, residual_px=round(grid.residual_px * scale, 4),
+                         grout_half_lattice=list(grid.grout_half))
+    return ImageResult(
+        path=path, status="ok", layout=layout, layout_note=note, grid=grid_info, tiles=tuple(tiles),
+        image_size=full_size, seconds=time.perf_counter() - t0, crack_mask=mask_full,
+    )
+
+
+def _decode_reduction(path, work_side: int) -> int:
+    """Largest JPEG decode reduction keeping the long side at least ``work_side``."""
+    try:
+        with Image.open(path) as im:
+            if im.format != "JPEG":
+                return 1
+            side = max(im.size)
+    except Exception:
+        return 1  # load_image will say what is wrong with the file
+    r = 1
+    while r < 8 and side / (2 * r) >= work_side:
+        r *= 2
+    return r
+
+
+def inspect_path(path, config: InspectConfig | None = None, **options) -> ImageResult:
+    """Inspect one image file; never raises for a bad file, it returns an error result.
+
+    See :func:`inspect_image` for the options.
+    """
+    config = config or InspectConfig(**options)
+    t0 = time.perf_counter()
+    name = str(path)
+    try:
+        r = _decode_reduction(path, config.work_side)
+        image = load_image(path, reduce=r)
+    except ImageError as exc:
+        return ImageResult(name, "error", exc.reason)
+    result = inspect_image(image, config, path=name, scale=float(r))
+    return replace(result, seconds=time.perf_counter() - t0)
