@@ -87,29 +87,32 @@ def bench_numeric(poses, n: int, seed: int) -> dict:
 def bench_rtb(poses, n: int, seed: int) -> dict | None:
     try:
         import roboticstoolbox as rtb
-        from spatialmath import SE3
     except ImportError:
         return None
     links = [rtb.RevoluteDH(a=a, alpha=al, d=d, offset=off, qlim=lim)
              for (a, al, d, off), lim in zip(dh.DH_TABLE, model.JOINT_LIMITS)]
-    robot = rtb.DHRobot(links, name="arm5")
+    # An ETS robot: rtb's compiled IK path (a DHRobot would run the Python one).
+    robot = rtb.Robot(rtb.DHRobot(links, name="arm5").ets())
     rng = np.random.default_rng(seed + 2)
-    targets = [SE3(T, check=False) for T in poses[:n]]
+    targets = [np.ascontiguousarray(T) for T in poses[:n]]
     q0 = rng.uniform(model.JOINT_LIMITS[:, 0], model.JOINT_LIMITS[:, 1], size=(n, 5))
     kin = ArmKinematics()
     ok, t0 = 0, time.perf_counter()
     sols = []
     for tgt, qs in zip(targets, q0):
-        sols.append(robot.ik_LM(tgt, q0=qs, tol=1e-10, joint_limits=True, slimit=100))
+        # rtb's tol bounds E = ½ eᵀe (e the pose error), so 1e-20 means |e| ≲ 1.4e-10,
+        # the same 1e-9 standard eyehand is held to.
+        sols.append(robot.ik_LM(tgt, q0=qs, tol=1e-20, joint_limits=True, slimit=100))
     elapsed = (time.perf_counter() - t0) / n
-    for (q, success, *_), T in zip(sols, poses[:n]):
-        if success:
-            Tq = kin.pose(np.asarray(q))
-            ok += (np.linalg.norm(Tq[:3, 3] - T[:3, 3]) <= 1e-6
-                   and np.linalg.norm(pin.log3(Tq[:3, :3].T @ T[:3, :3])) <= 1e-6)
+    for sol, T in zip(sols, poses[:n]):
+        if sol.success:
+            Tq = kin.pose(np.asarray(sol.q))
+            ok += (np.linalg.norm(Tq[:3, 3] - T[:3, 3]) <= TOL
+                   and np.linalg.norm(pin.log3(Tq[:3, :3].T @ T[:3, :3])) <= TOL
+                   and bool(model.within_limits(np.asarray(sol.q))))
     return {"version": rtb.__version__, "targets": n, "success_fraction": ok / n,
-            "reported_success_fraction": float(np.mean([s[1] for s in sols])),
-            "time_per_solve_s": elapsed, "checked_to_m_rad": 1e-6}
+            "reported_success_fraction": float(np.mean([s.success for s in sols])),
+            "time_per_solve_s": elapsed, "checked_to_m_rad": TOL}
 
 
 def main(argv=None) -> dict:
@@ -152,8 +155,8 @@ def main(argv=None) -> dict:
              f"{numeric['success_fraction']:.2%} (to {TOL:g}) | {numeric['time_per_solve_s'] * us:.0f} µs"
              f" | {numeric['time_per_solve_s'] / batch_time:.0f} |"]
     if peer:
-        lines.append(f"| rtb {peer['version']} `ik_LM` (random start, C++) | {peer['targets']} | "
-                     f"{peer['success_fraction']:.2%} (checked to 1e-6) | "
+        lines.append(f"| rtb {peer['version']} `ik_LM` (random start, slimit 100) | {peer['targets']} | "
+                     f"{peer['success_fraction']:.2%} (to {TOL:g}, restarts) | "
                      f"{peer['time_per_solve_s'] * us:.1f} µs | {peer['time_per_solve_s'] / batch_time:.0f} |")
     else:
         lines.append("| rtb `ik_LM` | – | not installed (see the script's docstring) | – | – |")

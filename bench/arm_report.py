@@ -1,0 +1,179 @@
+"""Regenerate every measured table and figure of the arm in ``reports/arm/``.
+
+One command (see docs/arm.md)::
+
+    python bench/arm_report.py            # with roboticstoolbox-python importable for the
+                                          # IK peer column (bench/arm_ik.py docstring)
+
+It writes ``agreement``, ``tracking``, ``pick_place``, ``torque_budget`` and ``workspace``
+tables (``.md`` and ``.json``), the figures they refer to, ``ik_benchmark.*`` through
+:mod:`arm_ik`, and ``README.md`` joining the tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from eyehand.robot import model  # noqa: E402
+from eyehand.robot.agreement import compare_engines  # noqa: E402
+from eyehand.robot.controllers import CONTROLLERS  # noqa: E402
+from eyehand.robot.dynamics import ArmDynamics, torque_budget  # noqa: E402
+from eyehand.robot.pick_place import random_trials  # noqa: E402
+from eyehand.robot.pinmodel import load_arm_model  # noqa: E402
+from eyehand.robot.plots import plot_torque_budget, plot_tracking, plot_workspace_maps  # noqa: E402
+from eyehand.robot.tracking import BenchmarkSpec, run_tracking, wall_reference  # noqa: E402
+from eyehand.robot.workspace import reachable_workspace, workspace_map  # noqa: E402
+
+
+def _write(out: Path, name: str, data, lines: list[str]) -> str:
+    (out / f"{name}.json").write_text(json.dumps({"schema_version": 1, **data}, indent=2))
+    text = "\n".join(lines) + "\n"
+    (out / f"{name}.md").write_text(text)
+    print(text)
+    return text
+
+
+def agreement(out: Path, samples: int) -> str:
+    rows = [compare_engines(samples, seed=0, rail=r) for r in (False, True)]
+    lines = ["## Pinocchio vs PyBullet on the shipped URDF", "",
+             f"{samples} random configurations within the limits (gripper joint included); "
+             "velocities and accelerations standard normal.", "",
+             "| model | FK position max (m) | FK rotation max (rad) | inverse dynamics max (N·m) |",
+             "|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {'arm5_rail' if r.rail else 'arm5'} | {r.fk_position_max_m:.2e} | "
+                     f"{r.fk_rotation_max_rad:.2e} | {r.inverse_dynamics_max_nm:.2e} |")
+    return _write(out, "agreement", {"results": [r.to_dict() for r in rows]}, lines)
+
+
+def tracking(out: Path, plants) -> str:
+    spec = BenchmarkSpec()
+    results = []
+    lines = ["## Tracking (`eyehand arm track`)", "",
+             "Scenario `benchmark`: reference q0 + A sin(2πft), q0 = "
+             f"{list(spec.q0)} rad, A = {list(spec.amplitude)} rad, f = {list(spec.frequency_hz)} Hz; "
+             f"1 kHz control; Kp = 100, Kd = 20 for every controller; unknown to the controllers: "
+             f"{spec.payload_kg} kg at the tool, viscous {spec.viscous} N·m·s/rad, Coulomb "
+             f"{spec.coulomb} N·m, tool force {spec.step_force_n} N down from t = {spec.step_time} s "
+             f"+ {spec.sine_force_n} N at {spec.sine_force_hz} Hz along x; torque clip ±3 N·m; RMS "
+             f"over t in {list(spec.window)} s. Pinocchio plant: armature {model.ARMATURE} kg·m² "
+             "(known). PyBullet plant: no armature (PyBullet cannot model it), controllers told so.",
+             "SMC: boundary layer φ = 0.05 rad/s, H = 0.4 N·m; DOB cutoff 300 rad/s.", "",
+             "| plant | scenario | controller | RMS (deg) | max (deg) | tool RMS (mm) | tool max (mm) |"
+             " per-joint RMS (deg) | peak torque (N·m) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    cases = [(p, "benchmark") for p in plants] + [("pinocchio", "wall")]
+    for plant, scenario in cases:
+        for ctrl in CONTROLLERS:
+            run = run_tracking(ctrl, plant=plant, scenario=scenario)
+            r = run.result
+            results.append(r.to_dict())
+            plot_tracking(run, out / "figures" / f"track_{plant}_{scenario}_{ctrl.replace('+', '_')}.png",
+                          f"{ctrl} on {plant}, {scenario}")
+            lines.append(f"| {plant} | {scenario} | {ctrl} | {r.rms_deg:.4g} | {r.max_deg:.4g} | "
+                         f"{r.tool_rms_mm:.4g} | {r.tool_max_mm:.4g} | "
+                         f"{', '.join(f'{v:.3g}' for v in r.rms_deg_per_joint)} | "
+                         f"{', '.join(f'{v:.2f}' for v in r.peak_torque_nm)} |")
+    lines.append("")
+    lines.append("Figures: `figures/track_<plant>_<scenario>_<controller>.png` (desired vs actual, "
+                 "joint errors, torques).")
+    return _write(out, "tracking", {"results": results}, lines)
+
+
+def pick_place(out: Path, n: int) -> str:
+    t0 = time.perf_counter()
+    trials = random_trials(n, seed=0)
+    elapsed = time.perf_counter() - t0
+    errors = np.array([t.placement_error_mm for t in trials if t.success])
+    ok = sum(t.success for t in trials)
+    lines = ["## Pick a tile from the wall, place it on the tray (PyBullet)", "",
+             f"{n} trials, wall shifted at random (x ±10 mm, y ±100 mm, z ±20 mm), a random "
+             "reachable tile of the 3×5 wall each time; rail arm; tile 30×30×8 mm, 15 g.", "",
+             "| successes | placement error mean (mm) | median | max | wall-clock (s) |",
+             "|---|---|---|---|---|",
+             f"| {ok}/{n} | {errors.mean():.2f} | {np.median(errors):.2f} | {errors.max():.2f} | "
+             f"{elapsed:.0f} |" if ok else f"| 0/{n} | – | – | – | {elapsed:.0f} |", "",
+             "| trial | tile (row, col) | success | error (mm) | held through the move |",
+             "|---|---|---|---|---|"]
+    for i, t in enumerate(trials):
+        lines.append(f"| {i} | {t.tile} | {t.success} | {t.placement_error_mm:.2f} | {t.held_through_move} |")
+    return _write(out, "pick_place", {"trials": [t.to_dict() for t in trials], "successes": ok}, lines)
+
+
+def torques(out: Path) -> str:
+    spec = BenchmarkSpec()
+    t = np.arange(0, 4.0, 1e-3)
+    lines = ["## Torque each joint needs vs the servo limit (inverse dynamics, armature included)", "",
+             "| trajectory | payload (kg) | peak per joint (N·m) | most loaded | within 3 N·m |",
+             "|---|---|---|---|---|"]
+    data = []
+    for name, ref in (("wall quintic (3 s)", lambda tt: wall_reference(spec, tt)),
+                      ("benchmark sinusoids", spec.reference)):
+        for payload in (0.0, 0.15):
+            dyn = ArmDynamics(load_arm_model(armature=model.ARMATURE, tool_mass=payload))
+            q, v, a = ref(t)
+            tau = dyn.torques_along(q, v, a)
+            b = torque_budget(tau)
+            data.append({"trajectory": name, "payload_kg": payload, **b.to_dict()})
+            lines.append(f"| {name} | {payload} | {', '.join(f'{x:.3f}' for x in b.peak)} | "
+                         f"{b.most_loaded} | {b.within_limits} |")
+            if payload > 0:
+                plot_torque_budget(t, tau, model.TORQUE_LIMITS, model.JOINT_NAMES,
+                                   out / "figures" / f"torques_{name.split()[0]}.png",
+                                   f"{name}, {payload} kg payload")
+    return _write(out, "torque_budget", {"results": data}, lines)
+
+
+def workspace(out: Path) -> str:
+    maps = [workspace_map("xy", n=91), workspace_map("xz", n=91)]
+    ws = reachable_workspace(20000, seed=0)
+    plot_workspace_maps(maps, out / "figures" / "workspace_maps.png", ws)
+    lines = ["## Workspace, manipulability and dexterity (`eyehand arm maps`)", "",
+             "Best over branches and 25 tool pitches in [−90°, 90°] at each grid point; "
+             "`figures/workspace_maps.png`.", "",
+             "| plane | reachable part of the ±450 mm grid | max manipulability (m³) | at (mm) |"
+             " mean dexterity | max dexterity |", "|---|---|---|---|---|---|"]
+    for m in maps:
+        d = m.to_dict()
+        lines.append(f"| {m.plane} | {d['reachable_fraction']:.1%} | {d['max_manipulability']:.4g} | "
+                     f"{[round(v * 1e3) for v in d['max_manipulability_at_m']]} | "
+                     f"{d['mean_dexterity']:.3f} | {d['max_dexterity']:.3f} |")
+    lines += ["", f"Reachable workspace (20 000 random configurations): max reach from the shoulder "
+              f"{ws.max_reach_from_shoulder * 1e3:.1f} mm, tool z in "
+              f"[{ws.z_range[0] * 1e3:.0f}, {ws.z_range[1] * 1e3:.0f}] mm."]
+    return _write(out, "workspace", {"maps": [m.to_dict() for m in maps], "workspace": ws.to_dict()},
+                  lines)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="reports/arm")
+    ap.add_argument("--samples", type=int, default=1000, help="agreement configurations")
+    ap.add_argument("--trials", type=int, default=20, help="pick-and-place trials")
+    ap.add_argument("--skip-ik", action="store_true", help="keep the existing ik_benchmark.*")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    parts = [agreement(out, args.samples), tracking(out, ("pinocchio", "pybullet")),
+             pick_place(out, args.trials), torques(out), workspace(out)]
+    if not args.skip_ik:
+        import arm_ik
+
+        arm_ik.main(["--out", str(out)])
+    ik = out / "ik_benchmark.md"
+    if ik.exists():
+        parts.append(ik.read_text())
+    (out / "README.md").write_text("# Arm reports (regenerate: `python bench/arm_report.py`)\n\n"
+                                   + "\n".join(parts))
+
+
+if __name__ == "__main__":
+    main()
