@@ -31,10 +31,10 @@ _spec.loader.exec_module(harness)
 N_COMMANDS = 100
 # The Servo library times pulses with Timer1 at 0.5 µs per tick; its compare ISR runs a few
 # cycles (16 per µs) after the match. Now and then Timer0's millis() or the UART interrupt
-# is running at that moment and one edge comes up to ~7 µs late (seen in the simulator;
-# the same happens on a real Uno), so a command is judged on the median of 5 pulses.
+# is running at that moment and one edge comes up to ~7 µs late (0.6 % of pulses in the
+# simulator; a real Uno does the same). So a pin passes on 3 pulses all within tolerance,
+# or else on the median of 5 (three stretched edges out of five: ~1e-6 per pin).
 TOL_US = 2.0
-N_PULSES = 5
 CAL = load_calibration("firmata", default_path("firmata"))
 PINS = [s.pin for s in CAL.servos]
 
@@ -70,10 +70,14 @@ def extended_analog_writes(data: bytes) -> list[tuple[int, int]]:
             for m in [m.group(0)]]
 
 
-def measured(uno) -> dict[int, float]:
-    """Median width (µs) per pin of the pulses that started after this call."""
-    return {p: float(np.median(w)) for p, w in uno.wait_pulses_after(uno.snapshot(),
-                                                                     N_PULSES).items()}
+def measure(uno, expected: dict[int, float]) -> tuple[dict[int, float], dict[int, list]]:
+    """Judged width (µs) per pin of the pulses that started after this call, and the
+    pulses used: 3 if all are within TOL_US of ``expected``, else the median of 5."""
+    snap = uno.snapshot()
+    pulses = uno.wait_pulses_after(snap, 3)
+    if not all(abs(w - expected[p]) <= TOL_US for p in expected for w in pulses[p]):
+        pulses = uno.wait_pulses_after(snap, 5)
+    return {p: float(np.median(w)) for p, w in pulses.items()}, pulses
 
 
 def random_joints(rng) -> np.ndarray:
@@ -92,8 +96,9 @@ def test_our_host_drives_standard_firmata(uno):
     for _ in range(N_COMMANDS):
         q = random_joints(rng)
         arm.command_joints(q, max_speed=1e3)  # one step: the read-back confirms it landed
-        pulses = uno.wait_pulses_after(uno.snapshot(), N_PULSES)
-        widths = {p: float(np.median(w)) for p, w in pulses.items()}
+        expected = {s.pin: expected_us(s, qi) for s, qi in zip(CAL.joints, q)}
+        expected[CAL.gripper.pin] = expected_us(CAL.gripper, arm._sent[5])
+        widths, pulses = measure(uno, expected)
         worst_single = max(worst_single, max(abs(w - expected_us(s, qi)) for s, qi in
                                              zip(CAL.joints, q) for w in pulses[s.pin]))
         for servo, qi in zip(CAL.joints, q):
@@ -106,8 +111,8 @@ def test_our_host_drives_standard_firmata(uno):
     for servo, qi, bi in zip(CAL.joints, q, back):
         assert servo.direction * servo.us_per_rad * bi + servo.zero_us == pytest.approx(
             expected_us(servo, qi), abs=1e-6)
-    print(f"\nour host, {N_COMMANDS} commands x 5 joints: max |median of {N_PULSES} pulses - "
-          f"calibrated| = {worst:.3f} us; max single pulse {worst_single:.3f} us")
+    print(f"\nour host, {N_COMMANDS} commands x 5 joints: max |judged width - calibrated| = "
+          f"{worst:.3f} us; max single pulse {worst_single:.3f} us")
 
     # Out-of-limit commands are clamped before any byte leaves the host.
     sent.clear()
@@ -122,14 +127,14 @@ def test_our_host_drives_standard_firmata(uno):
     last = dict(writes[-6:])
     for servo, qi in zip(CAL.joints, wild):
         assert last[servo.pin] == expected_us(servo, qi)
-    widths = measured(uno)
+    widths, _ = measure(uno, {s.pin: expected_us(s, qi) for s, qi in zip(CAL.joints, wild)})
     for servo, qi in zip(CAL.joints, wild):
         assert abs(widths[servo.pin] - expected_us(servo, qi)) <= TOL_US
 
     # Gripper open/close land on its clamped pulse limits.
     arm.open_gripper()
-    assert abs(measured(uno)[CAL.gripper.pin]
-               - expected_us(CAL.gripper, np.inf)) <= TOL_US
+    top = expected_us(CAL.gripper, np.inf)
+    assert abs(measure(uno, {CAL.gripper.pin: top})[0][CAL.gripper.pin] - top) <= TOL_US
     arm.close()
 
 
@@ -167,7 +172,7 @@ def test_pyfirmata2_peer_drives_the_same_firmware(uno):
                 else:
                     time.sleep(0.001)
             assert states[CAL.joints[-1].pin] == pulses[CAL.joints[-1].pin]
-            widths = measured(uno)
+            widths, _ = measure(uno, pulses)
             for pin, us in pulses.items():
                 assert abs(widths[pin] - us) <= TOL_US, (pin, us, widths)
                 worst = max(worst, abs(widths[pin] - us))
@@ -226,9 +231,10 @@ def test_visual_servo_loop_runs_on_the_simulated_board(uno):
     # exactly; at most half a step on each of 4 pitch/yaw joints over a <= 0.41 m lever
     # (shoulder to tool) is 4 * 0.85e-3 * 0.41 = 1.4 mm.
     assert result.position_error < 1.4e-3, result.stop_reason
-    widths = measured(uno)
-    for servo, us in zip(CAL.joints, arm.pulses_for(np.append(commands[-1], arm._sent[5])).values()):
-        assert abs(widths[servo.pin] - us) <= TOL_US
+    last = arm.pulses_for(np.append(commands[-1], arm._sent[5]))
+    widths, _ = measure(uno, last)
+    for pin, us in last.items():
+        assert abs(widths[pin] - us) <= TOL_US
     print(f"\nservo loop on simavr: {result.iterations} iterations, {len(commands)} joint "
           f"setpoints sent, {result.stop_reason}; tool {result.position_error * 1e3:.3f} mm, "
           f"{result.rotation_error:.2e} rad from the pre-grasp pose; first "
