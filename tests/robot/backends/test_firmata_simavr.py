@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import serial
 
 from eyehand.robot import model
 from eyehand.robot.backends.base import BackendError
@@ -141,8 +142,16 @@ def test_our_host_drives_standard_firmata(uno):
 def test_pyfirmata2_peer_drives_the_same_firmware(uno):
     pyfirmata2 = pytest.importorskip("pyfirmata2", reason="pyfirmata2 (test extra) missing")
     # pyfirmata2 sends its set-up without waiting for an answer, after a fixed 5 s sleep
-    # for the board to boot; with less, StandardFirmata is still in setup() and its 64-byte
-    # receive buffer overflows. So its own default wait stays.
+    # meant for a real Uno's reset. Sent while StandardFirmata is still in setup(), it
+    # overflows the 64-byte receive buffer; the simulator may run at a fraction of real
+    # time, so first make sure the firmware is up (it answers a version query).
+    with serial.Serial(uno.pty, 57600, timeout=0.1) as probe:
+        deadline = time.monotonic() + 60  # bounds a hung simulator only
+        reply = b""
+        while b"\xf9" not in reply and time.monotonic() < deadline:
+            probe.write(b"\xf9")
+            reply += probe.read(64)
+        assert b"\xf9" in reply, "the simulated board never answered"
     board = pyfirmata2.Arduino(uno.pty)
     try:
         got = threading.Event()
