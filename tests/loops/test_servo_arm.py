@@ -45,3 +45,13 @@ def test_safe_stop_when_the_tile_is_not_in_view():
     with KinematicArm(q0=np.zeros(5)) as arm:  # straight up: the camera looks at the ceiling
         r = servo_arm_to_tile(arm, WALL, ArmServoConfig())
     assert not r.converged and r.iterations == 0 and "tile lost" in r.stop_reason
+
+
+def test_refuses_to_servo_on_a_neighbouring_tile():
+    # From the best-effort IK posture for tile (4, 3) the camera does not see that tile
+    # whole; the nearest whole tile is a neighbour, and servoing on it would end a tile off.
+    cfg = ArmServoConfig(tile=(4, 3))
+    q0, _ = pregrasp_joints(WALL, cfg)
+    with KinematicArm(q0=q0) as arm:
+        r = servo_arm_to_tile(arm, WALL, cfg)
+    assert not r.converged and r.iterations == 0 and "not whole in the first image" in r.stop_reason

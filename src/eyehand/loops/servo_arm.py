@@ -112,6 +112,11 @@ class TileTracker:
         uv = detect_quad_corners(image, polarity="bright", near=near)
         if uv is None:
             return None, "tile lost: no whole tile in the image"
+        if self.prev is None and predicted_centre is not None:
+            # The nearest whole tile must be the chosen one, not a neighbour of it.
+            size = float(np.mean(np.linalg.norm(uv - np.roll(uv, 1, axis=0), axis=1)))
+            if np.linalg.norm(uv.mean(axis=0) - predicted_centre) > 0.25 * size:
+                return None, "tile not found: the chosen tile is not whole in the first image"
         if self.prev is not None:
             if np.linalg.norm(uv.mean(axis=0) - self.prev.mean(axis=0)) > 0.25 * self.camera.width:
                 return None, "tile lost: the nearest tile jumped (the chosen one left the image)"
@@ -231,7 +236,7 @@ def random_start_postures(rng, wall: TiledWall, config: ArmServoConfig, n: int, 
         centre = predict_centre(wall, config.tile, camera, base_T_c)
         if not np.all(np.isfinite(centre)):
             continue
-        uv = detect_quad_corners(wall.render(camera, base_T_c), polarity="bright", near=centre)
-        if uv is not None and np.linalg.norm(uv.mean(axis=0) - centre) < 20.0:
+        uv, _ = TileTracker(camera, wall.side).measure(wall.render(camera, base_T_c), centre)
+        if uv is not None:
             out.append(q)
     return out
