@@ -75,7 +75,8 @@ def test_firmata_port_closed_mid_move():
     emu, trip, arm = firmata()
     start = trip.n
     trip.after, trip.action = start + 30, trip.server.drop_connection
-    with pytest.raises(BackendError, match=r"^firmata: serial port failed.*; servos holding$"):
+    with pytest.raises(BackendError, match=r"^firmata: serial port failed.*; port lost: .*"
+                                           r"\(servos holding\)$"):
         arm.command_joints(np.full(5, 1.0), max_speed=1.0)  # 100 steps; the port dies at 30
     assert trip.n > start
     assert_no_stale_command(arm, lambda: trip.n)

@@ -248,6 +248,10 @@ class FirmataBackend(ArmBackend):
         self.fault = str(exc)
         if self.board is None:
             raise BackendError(f"firmata: {exc}; nothing was sent") from None
+        if isinstance(exc, FirmataPortError):
+            # Nothing can reach the board any more; what the servos do is up to its power.
+            raise BackendError(f"firmata: {exc}; port lost: a board still powered keeps "
+                               "pulsing the last confirmed command (servos holding)") from None
         self.safe_state()
         raise BackendError(f"firmata: {exc}; servos "
                            f"{'relaxed' if self.on_fault == 'relax' else 'holding'}") from None
