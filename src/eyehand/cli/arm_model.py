@@ -169,8 +169,11 @@ def cmd_track(args) -> int:
     if args.payload_kg is not None and not args.payload_kg >= 0:
         print(f"eyehand arm track: --payload-kg must be >= 0, got {args.payload_kg}", file=sys.stderr)
         return 2
+    if args.gui and args.plant != "pybullet":
+        print("eyehand arm track: --gui needs --plant pybullet", file=sys.stderr)
+        return 2
     run = run_tracking(args.controller, plant=args.plant, scenario=args.scenario,
-                       payload_kg=args.payload_kg)
+                       payload_kg=args.payload_kg, gui=args.gui)
     r = run.result
     payload = {"result": r.to_dict()}
     if args.plot:
@@ -231,5 +234,7 @@ def add_commands(subparsers) -> None:
     track.add_argument("--scenario", choices=SCENARIOS, default="benchmark")
     track.add_argument("--payload-kg", type=_finite, default=None,
                        help="payload at the tool, unknown to the controller (default 0.15)")
+    track.add_argument("--gui", action="store_true",
+                       help="watch the PyBullet plant in a window (needs a display)")
     track.add_argument("--plot", default=None, metavar="PNG",
                        help="write desired vs actual, errors and torques to this file")

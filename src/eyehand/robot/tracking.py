@@ -115,7 +115,7 @@ class TrackingRun:
     result: TrackingResult
 
 
-def make_plant(name: str, spec: BenchmarkSpec):
+def make_plant(name: str, spec: BenchmarkSpec, gui: bool = False):
     if name == "pinocchio":
         return PinocchioPlant(armature=arm.ARMATURE, payload=spec.payload_kg,
                               viscous=spec.viscous, coulomb=spec.coulomb,
@@ -124,14 +124,18 @@ def make_plant(name: str, spec: BenchmarkSpec):
         from eyehand.robot.backends.pybullet import PyBulletPlant
 
         return PyBulletPlant(payload=spec.payload_kg, viscous=spec.viscous,
-                             coulomb=spec.coulomb, tool_force=spec.tool_force, dt=spec.dt)
+                             coulomb=spec.coulomb, tool_force=spec.tool_force, dt=spec.dt,
+                             gui=gui)
     raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {name!r}")
 
 
 def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "benchmark",
                  payload_kg: float | None = None, spec: BenchmarkSpec | None = None,
-                 **controller_kwargs) -> TrackingRun:
-    """Run one controller on one plant and scenario; see the module docstring."""
+                 gui: bool = False, **controller_kwargs) -> TrackingRun:
+    """Run one controller on one plant and scenario; see the module docstring.
+
+    ``gui=True`` opens PyBullet's window for the ``pybullet`` plant (needs a display).
+    """
     spec = BenchmarkSpec() if spec is None else spec
     if payload_kg is not None:
         if payload_kg < 0:
@@ -142,7 +146,7 @@ def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "ben
     t = np.arange(0.0, spec.duration + spec.dt / 2, spec.dt)
     reference = spec.reference if scenario == "benchmark" else (lambda tt: wall_reference(spec, tt))
     q_d, v_d, a_d = reference(t)
-    sim = make_plant(plant, spec)
+    sim = make_plant(plant, spec, gui=gui)
     # The controller knows the arm as the plant builds it: with armature on the Pinocchio
     # plant, without on PyBullet (which cannot model it).
     armature = arm.ARMATURE if plant == "pinocchio" else 0.0

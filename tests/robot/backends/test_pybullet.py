@@ -53,3 +53,25 @@ def test_rail_moves_and_missing_rail_refuses():
     with PyBulletArm() as arm:
         with pytest.raises(BackendError, match="rail"):
             arm.set_rail(0.1)
+
+
+def test_torque_control_with_gravity_compensation_holds_the_arm():
+    from eyehand.robot.dynamics import ArmDynamics
+    from eyehand.robot.pinmodel import load_arm_model
+
+    q = np.array([0.2, 0.7, 0.6, 0.4, 0.1])
+    dyn = ArmDynamics(load_arm_model(armature=0.0))  # PyBullet has no armature
+    with PyBulletArm(q0=q) as arm:
+        for _ in range(250):
+            arm.set_torques(dyn.gravity(arm.read_joints()))
+            arm.step()
+        held = arm.read_joints()
+        # without compensation the same 0.5 s lets it fall
+        for _ in range(250):
+            arm.set_torques(np.zeros(5))
+            arm.step()
+        fallen = arm.read_joints()
+    # gravity torques from Pinocchio balance PyBullet's bodies: drift only from the
+    # semi-implicit integration, well under a milliradian
+    np.testing.assert_allclose(held, q, atol=1e-3)
+    assert np.abs(fallen - q).max() > 0.1

@@ -293,9 +293,9 @@ class PyBulletPlant:
 
     def __init__(self, payload: float = 0.0, viscous: float = 0.0, coulomb: float = 0.0,
                  torque_limit=arm.TORQUE_LIMITS, tool_force: Callable[[float], np.ndarray] | None = None,
-                 dt: float = 1e-3, substeps: int = 10):
+                 dt: float = 1e-3, substeps: int = 10, gui: bool = False):
         self.substeps = int(substeps)
-        self.session = PyBulletSession(time_step=dt / self.substeps, payload_kg=payload)
+        self.session = PyBulletSession(time_step=dt / self.substeps, payload_kg=payload, gui=gui)
         s = self.session
         s.disable_motors(s.movable)
         p.setJointMotorControlArray(s.body, s.arm_joints, p.VELOCITY_CONTROL,
