@@ -4,7 +4,7 @@
 
 Each iteration renders the tile (``render_plane``, 2× supersampled for area sampling),
 detects its corners (``detect_quad_corners``), estimates depths/pose with solvePnP and
-computes the twist. Reported as iterations per second of wall-clock and of this thread's
+computes the twist. Reported as iterations per second of wall-clock and of process
 CPU time, beside the exact-projection loop for scale. The issue's target: ≥ 200 it/s.
 """
 
@@ -24,9 +24,9 @@ def rate(config, runs):
     goal = pose_from_translation_theta_u([0, 0, 0.3], [0, 0, 0])
     best = (0.0, 0.0)
     for _ in range(runs):
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = run_servo(start, goal, config)
-        wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         best = max(best[0], (r.iterations + 1) / wall), max(best[1], (r.iterations + 1) / cpu)
     return best, r
 

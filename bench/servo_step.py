@@ -34,16 +34,16 @@ CD_T_O = pose_from_translation_theta_u([0.0, 0.0, 1.5], [0.0, 0.0, 0.0])
 
 
 def best_of(fn, repeat: int, rounds: int = 7) -> tuple[float, float]:
-    """Per-call time (s) as (wall clock, CPU time of this thread), each the minimum over
+    """Per-call time (s) as (wall clock, CPU time of this process (all threads)), each the minimum over
     rounds of the mean over ``repeat`` calls. On a machine shared with other jobs the
-    wall clock includes time spent descheduled; the thread's CPU time does not."""
+    wall clock includes time spent descheduled; the process CPU time does not."""
     wall, cpu = [], []
     for _ in range(rounds):
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(repeat):
             fn()
         wall.append((time.perf_counter() - t0) / repeat)
-        cpu.append((time.thread_time() - c0) / repeat)
+        cpu.append((time.process_time() - c0) / repeat)
     return min(wall), min(cpu)
 
 
@@ -121,7 +121,7 @@ def main() -> None:
         pbvs.init()
         tb_pb = best_of(lambda: pbvs.step(0), m)
     rows += [("IBVS full step", ib, tb_ib), ("PBVS full step", pb, tb_pb)]
-    print(f"{'iteration (µs per call: wall / thread CPU)':44s} {'eyehand':>15s} {'toolbox':>15s} {'ratio (CPU)':>12s}")
+    print(f"{'iteration (µs per call: wall / process CPU)':44s} {'eyehand':>15s} {'toolbox':>15s} {'ratio (CPU)':>12s}")
     for name, ours, theirs in rows:
         t = f"{theirs[0] * 1e6:7.1f} /{theirs[1] * 1e6:7.1f}" if theirs else f"{'-':>15s}"
         r = f"{theirs[1] / ours[1]:11.1f}x" if theirs else f"{'-':>12s}"
