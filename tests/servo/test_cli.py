@@ -58,3 +58,10 @@ def test_servo_arm_json(capsys):
 def test_servo_arm_bad_tile(capsys):
     assert main(["servo", "arm", "--tile", "20,1"]) == 2
     assert "outside the 9x11 wall" in capsys.readouterr().err
+
+
+def test_start_out_of_view_stops_with_strict_json(capsys, tmp_path):
+    rc, out, _ = run(capsys, "--start", "0.2,0,0.3,0,0,0", "--json", "--out", str(tmp_path))
+    d = json.loads(out, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+    assert rc == 1 and d["iterations"] == 0 and d["final_error"] is None
+    assert "left the 640x480 image" in d["stop_reason"] and d["plots"] == []

@@ -134,7 +134,7 @@ def _run_sim(args) -> int:
     for w in result.warnings:
         print(f"eyehand servo sim: warning: {w}", file=sys.stderr)
     plots = []
-    if args.out:
+    if args.out and result.trajectory:
         from eyehand.servo.plots import plot_servo_result
 
         plots = [str(p) for p in plot_servo_result(result, args.out)]

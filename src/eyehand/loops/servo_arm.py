@@ -82,7 +82,8 @@ class ArmServoResult:
     def to_dict(self) -> dict:
         return {
             "schema_version": SCHEMA_VERSION, "converged": self.converged, "iterations": self.iterations,
-            "final_error": self.final_error, "position_error_m": self.position_error,
+            "final_error": self.final_error if math.isfinite(self.final_error) else None,
+            "position_error_m": self.position_error,
             "rotation_error_rad": self.rotation_error, "stop_reason": self.stop_reason,
             "q_start": list(self.q_start), "q_final": list(self.q_final), "config": self.config.to_dict(),
             "errors": list(self.errors),

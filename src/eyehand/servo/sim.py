@@ -137,7 +137,7 @@ class ServoResult:
             "schema_version": SCHEMA_VERSION,
             "converged": self.converged,
             "iterations": self.iterations,
-            "final_error": self.final_error,
+            "final_error": self.final_error if math.isfinite(self.final_error) else None,
             "first_velocity": list(self.first_velocity),
             "stop_reason": self.stop_reason,
             "warnings": list(self.warnings),
