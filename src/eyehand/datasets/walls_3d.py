@@ -74,6 +74,9 @@ class Wall3DStyle:
     blur_sigma_px: tuple[float, float] = (0.35, 0.8)
     supersample: int = 1
 
+    def to_dict(self) -> dict:
+        return asdict(self)
+
 
 @dataclass(frozen=True)
 class Wall3DRender:
@@ -160,9 +163,11 @@ def _distortion_maps(cam: PinholeCamera, margin: int):
 
 def render_wall_3d(seed: int, style: Wall3DStyle | None = None, *, with_labels: bool = False,
                    **options) -> Wall3DRender:
-    """Render one wall and return it with TinyRenderer's tile labels.
+    """Render one wall; with ``with_labels=True`` also TinyRenderer's tile labels.
 
-    See :func:`generate_wall_3d` for the parameters.
+    See :func:`generate_wall_3d` for ``seed``, ``style`` and ``options``. The labels cost
+    a second render (one body per tile); they are what the tests check the ground-truth
+    corners against.
     """
     style = style or Wall3DStyle()
     if options:
