@@ -136,6 +136,16 @@ def test_our_host_drives_standard_firmata(uno):
     arm.open_gripper()
     top = expected_us(CAL.gripper, np.inf)
     assert abs(measure(uno, {CAL.gripper.pin: top})[0][CAL.gripper.pin] - top) <= TOL_US
+
+    # relax = pin mode OUTPUT: StandardFirmata detaches every servo, the pulses stop ...
+    arm.relax()
+    assert all(arm.board.query_pin(p).mode == 1 for p in PINS)
+    assert set(uno.pulses_during(5).values()) == {0}
+    # ... and hold re-attaches them at the last command.
+    arm.hold()
+    last = arm.pulses_for(arm._sent)
+    widths, _ = measure(uno, last)
+    assert all(abs(widths[p] - us) <= TOL_US for p, us in last.items())
     arm.close()
 
 

@@ -367,6 +367,7 @@ class FirmataBackend(ArmBackend):
             for s in self.calibration.servos:
                 board.attach_servo(s.pin, s.min_us, s.max_us)
             board.write_us(self.pulses_for(self._sent))
+            self._confirm(self.pins[-1])
         except FirmataError as exc:
             self._fail(exc)
 

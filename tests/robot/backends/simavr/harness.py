@@ -101,6 +101,7 @@ class SimulatedUno:
             raise AssertionError(f"harness gave no pty: {self.proc.stderr.read()[:500]}")
         self._cond = threading.Condition()
         self.widths: dict[int, list[int]] = defaultdict(list)   # cycles, per pin
+        self.ticks = 0   # 20 ms periods of simulated time
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
 
@@ -116,6 +117,10 @@ class SimulatedUno:
             if len(parts) == 4 and parts[0] == "P":
                 with self._cond:
                     self.widths[int(parts[1])].append(int(parts[2]))
+                    self._cond.notify_all()
+            elif len(parts) == 2 and parts[0] == "T":
+                with self._cond:
+                    self.ticks += 1
                     self._cond.notify_all()
 
     def snapshot(self) -> dict[int, int]:
@@ -139,6 +144,17 @@ class SimulatedUno:
             return {p: [w / CYCLES_PER_US for w in self.widths[p][snapshot[p] + 1:
                                                                   snapshot[p] + n + 1]]
                     for p in self.pins}
+
+    def pulses_during(self, periods: int, limit_s: float = 60.0) -> dict[int, int]:
+        """Pulses per pin over the next ``periods`` x 20 ms of simulated time."""
+        before = self.snapshot()
+        deadline = time.monotonic() + limit_s
+        with self._cond:
+            target = self.ticks + periods + 1   # the first tick may be partial
+            while self.ticks < target:
+                if not self._cond.wait(timeout=max(0.0, deadline - time.monotonic())):
+                    raise AssertionError("simulator stalled: no clock ticks")
+            return {p: len(self.widths[p]) - before[p] for p in self.pins}
 
     def pause(self) -> None:
         self.proc.send_signal(19)  # SIGSTOP: the board stops dead, as if hung

@@ -7,6 +7,7 @@
  * stdout, one line each (line-buffered):
  *   PTY <path>                       the slave end to open with pyserial, once, first
  *   P <pin> <width_cycles> <cycle>   a pulse on <pin> ended at CPU cycle <cycle>
+ *   T <cycle>                        every 20 ms of simulated time: a clock for "no pulse"
  * Widths are in CPU cycles (16 per microsecond), so the reader gets exact numbers no
  * matter how fast the simulator runs relative to the wall clock.
  *
@@ -121,8 +122,13 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
     signal(SIGINT, on_signal);
     unsigned long iterations = 0;
+    avr_cycle_count_t next_tick = 320000;   /* 20 ms at 16 MHz */
     while (!stop_requested) {
         int state = avr_run(avr);
+        if (avr->cycle >= next_tick) {
+            printf("T %llu\n", (unsigned long long)avr->cycle);
+            next_tick += 320000;
+        }
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "simulated CPU stopped (state %d)\n", state);
             break;
