@@ -149,7 +149,7 @@ def test_our_host_drives_standard_firmata(uno):
     arm.close()
 
 
-def test_pyfirmata2_peer_drives_the_same_firmware(uno):
+def test_pyfirmata2_peer_drives_the_same_firmware(uno, monkeypatch):
     pyfirmata2 = pytest.importorskip("pyfirmata2", reason="pyfirmata2 (test extra) missing")
     # pyfirmata2 sends its set-up without waiting for an answer, after a fixed 5 s sleep
     # meant for a real Uno's reset. Sent while StandardFirmata is still in setup(), it
@@ -162,6 +162,8 @@ def test_pyfirmata2_peer_drives_the_same_firmware(uno):
             probe.write(b"\xf9")
             reply += probe.read(64)
         assert b"\xf9" in reply, "the simulated board never answered"
+    # The board is up and a simulated Uno does not reset on open: pyfirmata2's 5 s can go.
+    monkeypatch.setattr(pyfirmata2.pyfirmata2, "BOARD_SETUP_WAIT_TIME", 0.2)
     board = pyfirmata2.Arduino(uno.pty)
     try:
         got = threading.Event()
