@@ -89,6 +89,7 @@ class FeetechBus:
     def send(self, frame: bytes) -> None:
         if self.tx_log is not None:
             self.tx_log(frame)
+        self._reader.clear()
         try:
             self.port.reset_input_buffer()
             self.port.write(frame)

@@ -159,6 +159,10 @@ class PacketReader:
         self.bad_frames: list[str] = []
         self.skipped_bytes = 0
 
+    def clear(self) -> None:
+        """Drop a partial frame (a new request makes any old reply stale)."""
+        self._buf.clear()
+
     def feed(self, data: bytes) -> list[Packet]:
         self._buf += data
         out = []
