@@ -81,3 +81,16 @@ def test_dry_run_prints_frames_and_touches_no_port():
     goal = [p for p in decoded if p.code == P.SYNC_WRITE and p.params[0] == 42][-1]
     assert goal.params[3:5] == round(2048 + 0.25 * TICKS_PER_RAD).to_bytes(2, "little")
     arm.close()
+
+
+def test_backend_over_a_pty_emulator():
+    emu = FeetechEmulator()
+    path = emu.serve(pty=True)
+    try:
+        assert path.startswith("/dev/")
+        with FeetechBackend(path, CAL, timeout=1.0, move_to_start=False) as arm:
+            q = np.array([0.2, 0.1, -0.3, 0.0, 0.5])
+            arm.command_joints(q, max_speed=4.0)
+            np.testing.assert_allclose(arm.read_joints(), q, atol=2 * 2 * np.pi / 4096)
+    finally:
+        emu.close()

@@ -173,9 +173,10 @@ class FeetechEmulator:
                     for i in p[2:] if i in self.servos]
         return []
 
-    def serve(self) -> str:
-        """Listen on an ephemeral loopback port; return the pyserial URL to open."""
-        self.server = EmulatorServer(self.handle)
+    def serve(self, pty: bool = False) -> str:
+        """Serve on an ephemeral loopback port (``socket://...``), or on a pseudo-terminal
+        (``pty=True``: a device path any serial program can open); return what to open."""
+        self.server = PtyServer(self.handle) if pty else EmulatorServer(self.handle)
         return self.server.url
 
     def drop_connection(self) -> None:
@@ -244,6 +245,53 @@ class EmulatorServer:
         self._thread.join(timeout=2)
 
 
+class PtyServer:
+    """Serve ``handle`` on a pseudo-terminal; ``url`` is the slave device path.
+
+    The slave is also held open here, so reading the master never fails with EIO between
+    clients (the same trap as simavr's uart_pty)."""
+
+    def __init__(self, handle):
+        import os
+        import tty
+
+        self._handle = handle
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        self.url = os.ttyname(self._slave)
+        self._closed = False
+        self._thread = threading.Thread(target=self._serve_loop, daemon=True)
+        self._thread.start()
+
+    def _serve_loop(self) -> None:
+        import os
+        import select
+
+        while not self._closed:
+            try:
+                ready, _, _ = select.select([self._master], [], [], 0.1)
+                if not ready:
+                    continue
+                reply = self._handle(os.read(self._master, 4096))
+                if reply:
+                    os.write(self._master, reply)
+            except OSError:
+                return
+
+    def drop_connection(self) -> None:
+        """A pty cannot be unplugged; closing it ends every client's link."""
+        self.close()
+
+    def close(self) -> None:
+        import os
+
+        if not self._closed:
+            self._closed = True
+            self._thread.join(timeout=2)
+            for fd in (self._master, self._slave):
+                os.close(fd)
+
+
 class LoopbackPort:
     """A pyserial-like port answered in-process by ``handle`` (no OS port at all): what
     ``--dry-run`` talks to, so the bytes can be printed without touching hardware."""
@@ -272,3 +320,25 @@ class LoopbackPort:
 
     def close(self) -> None:
         self.is_open = False
+
+
+def main(argv=None) -> int:
+    """``python -m eyehand.robot.backends.feetech.emulator``: an SO-101 bus on a pty, to try
+    ``eyehand arm move --backend feetech --port <printed path>`` without hardware."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=main.__doc__.splitlines()[0])
+    ap.add_argument("--socket", action="store_true", help="serve socket://127.0.0.1:PORT instead")
+    args = ap.parse_args(argv)
+    emulator = FeetechEmulator()
+    print(emulator.serve(pty=not args.socket), flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        emulator.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
