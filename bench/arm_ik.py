@@ -160,6 +160,9 @@ def main(argv=None) -> dict:
                      f"{peer['time_per_solve_s'] * us:.1f} µs | {peer['time_per_solve_s'] / batch_time:.0f} |")
     else:
         lines.append("| rtb `ik_LM` | – | not installed (see the script's docstring) | – | – |")
+    if peer:
+        lines += ["", f"rtb `ik_LM` / eyehand closed form single: "
+                  f"{peer['time_per_solve_s'] / single:.1f}× (same targets, same run)."]
     lines += ["", f"Worst closed-form error: {check['worst_position_m']:.2e} m, "
               f"{check['worst_rotation_rad']:.2e} rad; mean valid branches per target "
               f"{check['mean_branches']:.2f}."]

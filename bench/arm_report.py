@@ -85,6 +85,22 @@ def tracking(out: Path, plants) -> str:
     lines.append("")
     lines.append("Figures: `figures/track_<plant>_<scenario>_<controller>.png` (desired vs actual, "
                  "joint errors, torques).")
+    # The thesis's three cases with the same gains: no disturbance, disturbance, + observer;
+    # and the ideal sign law next to the boundary layer.
+    quiet = BenchmarkSpec(payload_kg=0.0, viscous=0.0, coulomb=0.0, step_force_n=0.0,
+                          sine_force_n=0.0)
+    lines += ["", "Cases on the Pinocchio plant, `benchmark` reference, same gains:", "",
+              "| controller | case | RMS (deg) | tool RMS (mm) | peak torque (N·m) |", "|---|---|---|---|---|"]
+    cases = [("ctc", "no disturbance", quiet, {}), ("ctc", "disturbance", spec, {}),
+             ("ctc+dob", "disturbance", spec, {}), ("smc", "no disturbance", quiet, {}),
+             ("smc", "disturbance", spec, {}), ("smc+dob", "disturbance", spec, {}),
+             ("smc", "disturbance, sign law (φ = 0)", spec, {"boundary": 0.0}),
+             ("smc+dob", "disturbance, sign law (φ = 0)", spec, {"boundary": 0.0})]
+    for ctrl, case, sp, kw in cases:
+        r = run_tracking(ctrl, spec=sp, **kw).result
+        results.append({**r.to_dict(), "case": case})
+        lines.append(f"| {ctrl} | {case} | {r.rms_deg:.4g} | {r.tool_rms_mm:.4g} | "
+                     f"{max(r.peak_torque_nm):.2f} |")
     return _write(out, "tracking", {"results": results}, lines)
 
 

@@ -2,7 +2,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from eyehand.robot import model
 from eyehand.robot.controllers import (
     CONTROLLERS,
     ComputedTorque,

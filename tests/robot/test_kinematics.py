@@ -1,5 +1,4 @@
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from eyehand.robot import dh, ik_analytic, model

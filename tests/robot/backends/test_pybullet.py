@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from eyehand.robot import ik_analytic, model
+from eyehand.robot import ik_analytic
 from eyehand.robot.agreement import compare_engines
 from eyehand.robot.backends.pybullet import PyBulletArm, camera_intrinsics
 
@@ -9,8 +9,8 @@ from eyehand.robot.backends.pybullet import PyBulletArm, camera_intrinsics
 @pytest.mark.parametrize("rail", [False, True])
 def test_pinocchio_and_pybullet_agree(rail):
     res = compare_engines(samples=200, seed=1, rail=rail)
-    # issue 4 bound; PyBullet's link poses come through float32-free double maths but its
-    # forward kinematics accumulates ~1e-8 m, far inside 1e-6
+    # issue 4 bound. PyBullet hands link poses back in single precision (~6e-8 relative:
+    # ~3e-8 m, ~5e-7 rad measured); its inverse dynamics is double (~1e-15 N·m)
     assert res.fk_position_max_m < 1e-6
     assert res.fk_rotation_max_rad < 1e-6
     assert res.inverse_dynamics_max_nm < 1e-6
