@@ -82,9 +82,24 @@ def main() -> None:
         r = run_campaign(starts, goal, cfg, label)
         results[label] = {**r.to_dict(), "seconds": time.perf_counter() - t0}
         print(f"{label}: {r.converged}/{r.runs} converged, failures {r.failures}")
+    # A harder set: the goal view closer (tile 185 px wide instead of 111), so the same
+    # displacements push the features nearer the image border.
+    near_goal = pose_from_translation_theta_u([0, 0, 0.3], [0, 0, 0])
+    near_starts, near_draws = [], 0
+    for _ in range(args.runs):
+        s, d = random_start(rng, near_goal, 0.1)
+        near_starts.append(s)
+        near_draws += d
+    harder = {}
+    for label in ("IBVS, current L", "PBVS, error on c*_T_c"):
+        t0 = time.perf_counter()
+        r = run_campaign(near_starts, near_goal, CONFIGS[label], label)
+        harder[label] = {**r.to_dict(), "seconds": time.perf_counter() - t0}
+        print(f"goal at 0.3 m, {label}: {r.converged}/{r.runs} converged, failures {r.failures}")
     props = properties()
     report = {"schema_version": 1, "runs": args.runs, "seed": args.seed, "acceptance": args.runs / draws,
-              "goal_c_T_o": goal.tolist(), "tile_side_m": 0.1, "campaigns": results, "properties": props}
+              "goal_c_T_o": goal.tolist(), "tile_side_m": 0.1, "campaigns": results,
+              "goal_0.3m": {"acceptance": args.runs / near_draws, "campaigns": harder}, "properties": props}
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "convergence.json").write_text(json.dumps(report, indent=1))
     lines = [
@@ -100,6 +115,18 @@ def main() -> None:
         "|---|---|---|---|---|---|---|",
     ]
     for label, r in results.items():
+        fails = ", ".join(f"{k}: {v}" for k, v in r["failures"].items()) or "none"
+        lines.append(f"| {label} | {r['converged']}/{r['runs']} | {100 * r['rate']:.1f} % | "
+                     f"{r['iterations_median']:.0f} | {r['iterations_max']} | {fails} | {r['seconds']:.0f} |")
+    lines += [
+        "",
+        f"Harder set: goal view at 0.3 m (tile 185 px wide), new starts drawn the same way "
+        f"({100 * args.runs / near_draws:.1f} % of draws kept):",
+        "",
+        "| law | converged | rate | median iter | max iter | failures by cause | time (s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, r in harder.items():
         fails = ", ".join(f"{k}: {v}" for k, v in r["failures"].items()) or "none"
         lines.append(f"| {label} | {r['converged']}/{r['runs']} | {100 * r['rate']:.1f} % | "
                      f"{r['iterations_median']:.0f} | {r['iterations_max']} | {fails} | {r['seconds']:.0f} |")
