@@ -162,8 +162,7 @@ class ArmConfig:
     """
 
     half_length: float = 0.30
-    cup_inner_radius: float = 0.036
-    cup_depth: float = 0.025
+    cup_inner_radius: float = 0.050
     cup_wall: float = 0.004
     cup_restitution: float = 0.30
     camera_height: float = 1.27

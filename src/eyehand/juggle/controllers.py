@@ -62,11 +62,13 @@ class PID:
         self.d = 0.0
         self.y_prev = y0
 
-    def update(self, r: float, y: float, omega: float | None = None) -> float:
+    def update(self, r: float, y: float, omega: float | None = None, r_dot: float | None = None) -> float:
+        """Torque for reference ``r`` and measurement ``y``. With ``r_dot`` (trajectory
+        tracking) the derivative acts on the velocity error, otherwise on −ẏ only."""
         g, dt = self.g, self.dt
         e = r - y
         a = g.Tf / (g.Tf + dt)
-        self.d = a * self.d - g.Kd * (1.0 - a) * (y - self.y_prev) / dt
+        self.d = a * self.d + g.Kd * (1.0 - a) * ((r_dot or 0.0) - (y - self.y_prev) / dt)
         self.y_prev = y
         v = g.Kp * (g.b * r - y) + self.i + self.d
         u = min(max(v, -self.u_max), self.u_max)

@@ -137,6 +137,9 @@ def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: P
                 b2 = color_blobs(bgr, cfg.lower, cfg.upper, roi=(x - 2 * m, y - 2 * m, w + 4 * m, h + 4 * m),
                                  min_area=4.0)
                 b = b2[0] if b2 else b
+            bx, by, bw, bh = b.bbox
+            if bx <= 0 or by <= 0 or bx + bw >= W or by + bh >= H:
+                continue  # cut by the image border: centroid and radius would be biased
             det = _measure(b, cfg, camera)
             if det is not None and all(math.dist(det.centre, f.centre) > 1.0 for f in found):
                 found.append(det)

@@ -1,0 +1,140 @@
+"""Throw and catch planning for the double-ended arm, and run-to-run launch correction.
+
+Geometry. World z up, origin at the pivot. A cup's centre (where a seated ball's centre
+sits) lies on the sphere of radius L; we name it by its own spherical angles (φ', θ'),
+position L a(φ', θ') with a = (cos θ' cos φ', cos θ' sin φ', sin θ'). Cup A at arm angles
+(pan φ, tilt θ) has (φ', θ') = (φ, θ); cup B, the other end, has (φ + π, −θ). So one throw
+model serves both cups.
+
+Throw. The cup is swung up at constant acceleration and released at (φ'_r, θ'_r) with tilt
+rate ω_r: the ball leaves at p = L a, v = L ω_r ∂a/∂θ'. The target is the catching cup's
+nominal seat, at height z_t = L sin θ'_c and horizontal radius ρ_t = L cos θ'_c in the
+direction φ'_c. The landing error of a throw is measured where the ball comes down
+through z_t: (radial miss, lateral miss, flight-time miss) — linear in the launch, unlike
+the catch angles, which stop changing once a ball lands beyond the cups' reach. The
+launch u = (θ'_r, ω_r, φ'_r) is solved by Newton so that the error is zero.
+
+Run-to-run correction. The model is never exact (drag coefficient, wind, how the ball
+really leaves a cup), so each cup keeps an offset δ added to the model's launch and, after
+each throw, the observed landing error e_j (from the tracker) updates
+u_{j+1} = u_j − γ Ĵ⁻¹ e_j, Ĵ the model's Jacobian at u_j.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from eyehand.juggle.estimator import Crossing, predict_plane
+
+
+def wrap(a: float) -> float:
+    """Angle wrapped to (−π, π]."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def cup_direction(phi: float, theta: float) -> np.ndarray:
+    return np.array([math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi), math.sin(theta)])
+
+
+def release_state(u, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ball position and velocity at release for launch ``u = (θ'_r, ω_r, φ'_r)``."""
+    th, w, ph = u
+    p = L * cup_direction(ph, th)
+    v = L * w * np.array([-math.sin(th) * math.cos(ph), -math.sin(th) * math.sin(ph), math.cos(th)])
+    return p, v
+
+
+def arm_angles(cup: str, phi_v: float, theta_v: float) -> tuple[float, float]:
+    """Arm (pan, tilt) that puts ``cup`` ('A' or 'B') at virtual angles (φ', θ')."""
+    if cup == "A":
+        return wrap(phi_v), theta_v
+    return wrap(phi_v - math.pi), -theta_v
+
+
+def virtual_angles(cup: str, pan: float, tilt: float) -> tuple[float, float]:
+    """Inverse of :func:`arm_angles`."""
+    return (wrap(pan), tilt) if cup == "A" else (wrap(pan + math.pi), -tilt)
+
+
+def crossing_angles(c: Crossing, L: float) -> tuple[float, float]:
+    x, y, z = c.p
+    return math.atan2(y, x), math.asin(max(-1.0, min(1.0, z / L)))
+
+
+@dataclass(frozen=True)
+class ThrowTarget:
+    """Where the catching cup should meet the ball: virtual tilt θ'_c, pan φ'_c, flight time."""
+
+    theta_c: float
+    phi_c: float
+    flight_time: float
+
+
+class ThrowModel:
+    """The planner's flight model: drag constant ``k`` (maybe biased) and a wind estimate."""
+
+    def __init__(self, L: float, k: float, g: float = 9.81):
+        self.L, self.k, self.g = float(L), float(k), float(g)
+
+    def landing_error(self, c: Crossing, t_release: float, target: ThrowTarget) -> np.ndarray:
+        """(radial, lateral, time) miss of a crossing of the target height z_t."""
+        e = np.array([math.cos(target.phi_c), math.sin(target.phi_c)])
+        n = np.array([-e[1], e[0]])
+        xy = np.array(c.p[:2])
+        return np.array([xy @ e - self.L * math.cos(target.theta_c), xy @ n,
+                         (c.t - t_release) - target.flight_time])
+
+    def error(self, u, target: ThrowTarget, wind=(0.0, 0.0)) -> np.ndarray:
+        p, v = release_state(u, self.L)
+        c = predict_plane(0.0, np.concatenate([p, v]), self.L * math.sin(target.theta_c), self.k, self.g,
+                          wind, h=0.02, horizon=3.0)
+        if c is None:
+            raise ValueError(f"launch {tuple(u)} does not come down to the catch height")
+        return self.landing_error(c, 0.0, target)
+
+    def jacobian(self, u, target: ThrowTarget, wind=(0.0, 0.0), step=(1e-4, 1e-3, 1e-4)) -> np.ndarray:
+        """Central-difference Ĵ = ∂(radial, lateral, time miss)/∂(θ'_r, ω_r, φ'_r)."""
+        J = np.zeros((3, 3))
+        for i, h in enumerate(step):
+            du = np.zeros(3)
+            du[i] = h
+            J[:, i] = (self.error(np.asarray(u) + du, target, wind)
+                       - self.error(np.asarray(u) - du, target, wind)) / (2 * h)
+        return J
+
+    def solve(self, target: ThrowTarget, u0, wind=(0.0, 0.0), iters: int = 8,
+              tol: float = 1e-6, J=None) -> tuple[np.ndarray, np.ndarray]:
+        """Newton iteration for the launch hitting ``target``; returns (u, Ĵ at u0).
+
+        With ``J`` given (a warm start from the previous throw) the iteration is a chord
+        method on that Jacobian, which is all a nearby target needs."""
+        u = np.asarray(u0, float).copy()
+        J = self.jacobian(u, target, wind) if J is None else np.asarray(J)
+        for _ in range(iters):
+            e = self.error(u, target, wind)
+            if np.max(np.abs(e)) < tol:
+                break
+            u = u - np.linalg.solve(J, e)
+        return u, J
+
+
+class RunToRun:
+    """Per-cup launch offset learned from observed landing errors (u_{j+1} = u_j − γ Ĵ⁻¹ e_j)."""
+
+    def __init__(self, gamma: float = 0.7, max_step=(0.02, 0.5, 0.05)):
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        self.gamma = float(gamma)
+        self.max_step = np.asarray(max_step, float)
+        self.offset = {"A": np.zeros(3), "B": np.zeros(3)}
+        self.history: list[dict] = []
+
+    def update(self, cup: str, J: np.ndarray, e: np.ndarray) -> np.ndarray:
+        step = np.clip(self.gamma * np.linalg.solve(J, np.asarray(e, float)), -self.max_step, self.max_step)
+        self.offset[cup] = self.offset[cup] - step
+        self.history.append({"cup": cup, "error": [float(x) for x in e],
+                             "offset": [float(x) for x in self.offset[cup]]})
+        return self.offset[cup]

@@ -1,0 +1,556 @@
+"""The two-ball juggling simulation: PyBullet contacts, the nonlinear pan-tilt plant under
+PID + feedforward, the overhead camera at 30 fps through the fast renderer, the ball
+tracker and flight filter, the throw planner with run-to-run correction, and wind.
+
+The controller side sees only encoder registers and camera frames (delayed, blurred,
+noisy); the true ball state is used for physics, rendering and scoring only.
+
+Pattern. Throws every ``h`` seconds from cups A, B, B, A, ... (ball k % 2); each flight
+lasts T and lands in the other cup, which throws it again 2h after it left, so the dwell
+is 2h − T and, with 2h − T ≤ h ≤ T − (2h − T), one ball is always in the air. The very
+first ball B catches is fed by dropping it from rest above cup B (a helper's hand), and a
+dropped ball is fed back the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from eyehand.datasets.balls import BallRenderer, make_background, overhead_camera
+from eyehand.juggle.config import JugglerConfig
+from eyehand.juggle.controllers import PID
+from eyehand.juggle.design import design_pid
+from eyehand.juggle.estimator import FlightEKF, predict_crossing, predict_plane, rk4_step
+from eyehand.juggle.identify import Identification, identify
+from eyehand.juggle.planner import (RunToRun, ThrowModel, ThrowTarget, arm_angles, crossing_angles,
+                                    release_state, virtual_angles, wrap)
+from eyehand.juggle.plant import AxisPlant
+from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
+from eyehand.juggle.spec import PID_DESIGN
+from eyehand.juggle.tracker import TrackerConfig, detect_balls
+from eyehand.juggle.velocity import AlphaBetaVelocity
+from eyehand.juggle.wind import Wind, WindConfig
+
+PATTERN = ("A", "B", "B", "A")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything a run depends on besides the seed."""
+
+    duration: float = 60.0
+    balls: int = 2
+    wind: WindConfig = field(default_factory=WindConfig)
+    throw_interval: float = 0.57
+    flight_time: float = 0.86
+    catch_tilt_deg: float = -12.0
+    cup_cant_deg: float = 8.0
+    separation_deg: float = 6.0
+    exposure: float = 0.008
+    latency: float = 0.020
+    pixel_noise: float = 2.0
+    clutter: int = 4
+    target_restitution: float = 0.10
+    model_cd_scale: float = 1.0
+    use_wind_estimate: bool = True
+    gamma: float = 0.5
+    learn_gate: float = 0.08
+    horizon: float = 0.3
+    throw_accel: float = 340.0
+    release_decel: float = 500.0
+
+    def __post_init__(self):
+        if self.balls not in (1, 2):
+            raise ValueError(f"balls must be 1 or 2, got {self.balls}")
+        if self.duration <= 0:
+            raise ValueError(f"duration must be positive, got {self.duration}")
+        d = 2 * self.throw_interval - self.flight_time
+        if self.balls == 2 and not (0 < d <= self.throw_interval <= self.flight_time - d):
+            raise ValueError("throw_interval/flight_time do not keep one ball always in the air")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["wind"] = self.wind.to_dict()
+        return d
+
+
+@dataclass
+class Flight:
+    """One ball flight from release (or feed) to catch or drop."""
+
+    index: int
+    ball: int
+    thrower: str
+    catcher: str
+    t_release: float
+    origin: str
+    u: tuple | None = None
+    ekf: FlightEKF | None = None
+    predictions: list = field(default_factory=list)
+    frames: int = 0
+    t_contact: float | None = None
+    contact_state: tuple | None = None
+    estimates: list = field(default_factory=list)
+    outcome: str = "flying"
+    true_crossing: tuple | None = None
+    observed_error: tuple | None = None
+    true_error: tuple | None = None
+
+    def summary(self) -> dict:
+        return {"index": self.index, "ball": self.ball, "thrower": self.thrower, "catcher": self.catcher,
+                "t_release": self.t_release, "origin": self.origin, "outcome": self.outcome,
+                "frames": self.frames, "u": list(self.u) if self.u is not None else None,
+                "observed_error": self.observed_error, "true_error": self.true_error}
+
+
+class _Axis:
+    """Encoder → alpha-beta → PID with feedforward → identified actuator → plant."""
+
+    def __init__(self, cfg, ident, theta0: float):
+        self.cfg = cfg
+        self.plant = AxisPlant(cfg, 1e-3, substeps=2, theta0=theta0, encoder_offset=1234)
+        self.est = AlphaBetaVelocity(1e-3, cfg.encoder_counts, 1000.0)
+        self.base = self.plant.register * 2 * math.pi / cfg.encoder_counts - theta0
+        self.est.reset(self.plant.register, theta0 + self.base)
+        self.act = ident.actuator(cfg)
+        self.J, self.Fv, self.Fc = ident.J_eff, ident.F_v, ident.F_c
+        self.limit = self.act.torque_limit()
+        self.pid = PID(design_pid(ident.J_eff, ident.F_v, **PID_DESIGN[cfg.name]), 1e-3, self.limit)
+        self.pid.reset(theta0)
+
+    def step(self, r: float, r_dot: float, r_ddot: float) -> None:
+        th, _ = self.est.update(self.plant.register)
+        th -= self.base
+        ff = self.J * r_ddot + self.Fv * r_dot + (math.copysign(self.Fc, r_dot) if abs(r_dot) > 0.05 else 0.0)
+        self.pid.u_max = max(0.1, self.limit - abs(ff))
+        u = self.pid.update(r, th, None, r_dot) + ff
+        self.plant.step(self.act.code_for_torque(u))
+
+    @property
+    def measured(self) -> float:
+        return self.est.theta - self.base
+
+
+class _Reference:
+    """Second-order, rate- and acceleration-limited reference toward a moving target."""
+
+    def __init__(self, theta: float, wn: float = 35.0, a_max: float = 300.0, v_max: float = 12.0):
+        self.th, self.w, self.a = theta, 0.0, 0.0
+        self.wn, self.a_max, self.v_max = wn, a_max, v_max
+
+    def step(self, target: float, dt: float = 1e-3):
+        a = self.wn**2 * (target - self.th) - 2 * self.wn * self.w
+        a = max(-self.a_max, min(self.a_max, a))
+        w = max(-self.v_max, min(self.v_max, self.w + a * dt))
+        self.a = (w - self.w) / dt
+        self.th += 0.5 * (self.w + w) * dt
+        self.w = w
+        return self.th, self.w, self.a
+
+
+class _TimeOptimal:
+    """Bang-bang (acceleration-limited, rate-limited) move to a fixed target: the pan's
+    swing from the catch plane to the throw plane during the dwell."""
+
+    def __init__(self, ref: _Reference, a_max: float, v_max: float):
+        self.ref, self.a_max, self.v_max = ref, a_max, v_max
+
+    def step(self, target: float, dt: float = 1e-3):
+        r = self.ref
+        e = target - r.th
+        if abs(e) < 1e-5 and abs(r.w) <= self.a_max * dt:
+            r.th, r.w, r.a = target, 0.0, 0.0
+            return
+        stop = r.w * r.w / (2 * self.a_max)
+        if r.w * e <= 0 or abs(e) > stop + abs(r.w) * dt:
+            a = math.copysign(self.a_max, e)
+        else:
+            a = -math.copysign(min(self.a_max, r.w * r.w / (2 * max(abs(e), 1e-6))), r.w)
+        w = max(-self.v_max, min(self.v_max, r.w + a * dt))
+        r.a = (w - r.w) / dt
+        r.th += 0.5 * (r.w + w) * dt
+        r.w = w
+
+
+@dataclass(frozen=True)
+class SimResult:
+    config: dict
+    seed: int
+    catches: int
+    drops: int
+    feeds: int
+    throws: int
+    longest_run: int
+    prediction_error_m: dict
+    prediction_time_error_s: dict
+    restitution: dict
+    wall_time_s: float
+    flights: list
+    learning: list
+    tracking: dict
+
+    def to_dict(self) -> dict:
+        return {"schema_version": 1, **asdict(self)}
+
+
+def _stats(x) -> dict:
+    x = np.asarray([v for v in x if v is not None and np.isfinite(v)], float)
+    if len(x) == 0:
+        return {"n": 0}
+    return {"n": int(len(x)), "median": float(np.median(x)), "p95": float(np.percentile(x, 95)),
+            "max": float(x.max()), "mean": float(x.mean())}
+
+
+class JuggleSim:
+    """Build with a :class:`SimConfig` and a seed, then :meth:`run`."""
+
+    def __init__(self, sim: SimConfig, seed: int = 0, cfg: JugglerConfig | None = None,
+                 ident: Identification | None = None):
+        self.sim, self.seed = sim, seed
+        self.cfg = cfg or JugglerConfig()
+        self.ident = ident or identify(self.cfg, seed=seed)
+        self.L = self.cfg.arm.half_length
+        self.rng = np.random.default_rng(seed)
+        e_set, e_meas = calibrate_restitution(sim.target_restitution)
+        self.restitution = {"target": sim.target_restitution, "set": e_set, "measured": e_meas}
+        self.world = JugglerWorld(self.cfg.arm, self.cfg.ball, sim.balls, restitution=e_set,
+                                  cant=math.radians(sim.cup_cant_deg))
+        self.wind = Wind(sim.wind, seed=seed)
+        cam, c_T_w = overhead_camera(self.cfg.arm.camera_height, self.cfg.arm.image_width,
+                                     self.cfg.arm.image_height, self.cfg.arm.camera_hfov_deg)
+        self.cam, self.c_T_w = cam, c_T_w
+        bg = make_background(cam.width, cam.height, clutter=sim.clutter, seed=seed)
+        self.renderer = BallRenderer(cam, c_T_w, bg, radius=self.cfg.ball.radius,
+                                     noise_sigma=sim.pixel_noise, seed=seed)
+        self.tracker_cfg = TrackerConfig()
+        self.k_model = self.cfg.ball.k * sim.model_cd_scale
+        self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
+        self.r2r = RunToRun(sim.gamma)
+        self.wind_estimate = np.zeros(2)
+        self.catch_theta = math.radians(sim.catch_tilt_deg)
+        self._J: dict = {}
+
+    # ----------------------------------------------------------------- planning helpers
+    def _target(self, thrower: str) -> ThrowTarget:
+        # A throws with the arm panned +sep, B with −sep: the two balls in the air fly in
+        # vertical planes 2·sep apart instead of crossing each other's path
+        pan = math.radians(self.sim.separation_deg) * (1.0 if thrower == "A" else -1.0)
+        return ThrowTarget(self.catch_theta, wrap(pan + (math.pi if thrower == "A" else 0.0)), self.sim.flight_time)
+
+    def _plan(self, thrower: str, u_prev):
+        wind = tuple(self.wind_estimate) if self.sim.use_wind_estimate else (0.0, 0.0)
+        J_prev = self._J.get(thrower)
+        u, J = self.model.solve(self._target(thrower), u_prev[thrower], wind, iters=3, J=J_prev)
+        self._J[thrower] = J
+        u_prev[thrower] = u
+        return u + self.r2r.offset[thrower], J
+
+    def _seat(self, cup: str, pan: float, tilt: float) -> np.ndarray:
+        phi_v, th_v = virtual_angles(cup, pan, tilt)
+        return self.L * np.array([math.cos(th_v) * math.cos(phi_v), math.cos(th_v) * math.sin(phi_v),
+                                  math.sin(th_v)])
+
+    def _feed_state(self, catcher: str, t_arrive: float, t_now: float):
+        """Where to drop a ball from rest so that it reaches ``catcher``'s nominal catch
+        point at ``t_arrive``: found by integrating the true drop (the helper practised)."""
+        phi_c = self._target("B" if catcher == "A" else "A").phi_c
+        p_c = self.L * np.array([math.cos(self.catch_theta) * math.cos(phi_c),
+                                 math.cos(self.catch_theta) * math.sin(phi_c), math.sin(self.catch_theta)])
+        fall = t_arrive - t_now
+        lo, hi = 0.0, 3.0
+        for _ in range(30):
+            hgt = 0.5 * (lo + hi)
+            st, tt = (p_c[0], p_c[1], p_c[2] + hgt, 0.0, 0.0, 0.0), 0.0
+            while st[2] > p_c[2] and tt < 3.0:
+                st = rk4_step(st, 0.002, self.cfg.ball.k, self.cfg.ball.gravity, 0.0, 0.0)
+                tt += 0.002
+            if tt > fall:
+                hi = hgt
+            else:
+                lo = hgt
+        return np.array([p_c[0], p_c[1], p_c[2] + 0.5 * (lo + hi)])
+
+    # ----------------------------------------------------------------------- the loop
+    def run(self, progress=None, trace: list | None = None) -> SimResult:
+        import time as _time
+        wall0 = _time.perf_counter()
+        sim, L, dt = self.sim, self.L, 1e-3
+        h, T = sim.throw_interval, sim.flight_time
+        n_steps = int(round(sim.duration / dt))
+        tilt0 = self.catch_theta  # cup A starts at its catch pose holding ball 0
+        tilt = _Axis(self.cfg.tilt, self.ident.tilt, tilt0)
+        pan = _Axis(self.cfg.pan, self.ident.pan, 0.0)
+        # the pan swings a ball sitting in a cup sideways: a 30° cone holds it against up to
+        # g·tan 60° = 17 m/s² at the cup, i.e. 56 rad/s² of pan at 0.3 m
+        ref_tilt, ref_pan = _Reference(tilt0, wn=50.0, a_max=400.0), _Reference(0.0, a_max=45.0, v_max=3.0)
+        pan_swing = _TimeOptimal(ref_pan, 50.0, 3.0)
+        tilt_settle = _TimeOptimal(ref_tilt, 15.0, 1.0)
+        world = self.world
+        world.set_arm(0.0, 0.0, tilt0, 0.0)
+        world.place_ball(0, self._seat("A", 0.0, tilt0) + np.array([0, 0, 0.002]))
+        t_start = 0.6
+        sep = math.radians(sim.separation_deg)
+        u_prev = {"A": np.array([math.radians(10.0), 14.6, sep]),
+                  "B": np.array([math.radians(10.0), 14.6, math.pi - sep])}
+        flights: list[Flight] = []
+        active: list[Flight] = []
+        pending_feeds: list[tuple] = []
+        hist = deque(maxlen=int(sim.exposure / dt) + 3)
+        state_hist = deque(maxlen=41)
+        frame_queue: deque = deque()
+        next_frame = 1.0 / self.cfg.arm.fps
+        frame_period = 1.0 / self.cfg.arm.fps
+        frame_buf = self.renderer.background.copy()
+        k_next = 0
+        throw = None  # the throw in progress: dict
+        catch_for = None  # Flight the arm is catching
+        hold_target = (0.0, tilt0)
+        parked: set[int] = set()  # balls the helper holds after a drop (world side only)
+        if sim.balls == 2:
+            pending_feeds.append((1, "B", t_start - h + T, -1))
+        catches = drops = feeds = throws = 0
+        run_len = longest = 0
+        detections = frames_seen = 0
+        true_k = self.cfg.ball.k
+        for step in range(n_steps):
+            t = (step + 1) * dt
+            # ---------------------------------------------------------------- feeding
+            for fd in list(pending_feeds):
+                ball, catcher, t_arrive, idx = fd
+                if t >= t_arrive - 0.3:
+                    p0 = self._feed_state(catcher, t_arrive, t)
+                    world.place_ball(ball, p0)
+                    parked.discard(ball)
+                    f = Flight(len(flights), ball, "feed", catcher, t, "feed")
+                    f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model)
+                    f.ekf.start(t, p0, (0, 0, 0), self.wind_estimate, sigma_p=0.02, sigma_v=0.05)
+                    flights.append(f)
+                    active.append(f)
+                    pending_feeds.remove(fd)
+                    feeds += 1
+            # ---------------------------------------------------------------- schedule
+            t_k = t_start + k_next * h
+            cup_k = PATTERN[k_next % 4]
+            if throw is None and t >= t_k - 0.235:
+                # plan throw k from the cup's current pose
+                u, J = self._plan(cup_k, u_prev)
+                th_r, w_r, ph_r = u
+                th_s = th_r - w_r * w_r / (2 * sim.throw_accel)
+                D = 2 * (th_r - th_s) / w_r
+                throw = {"k": k_next, "cup": cup_k, "u": u, "J": J, "t_rel": t_k, "D": D, "th_s": th_s,
+                         "released": False, "t_stop": t_k + w_r / sim.release_decel}
+            # ---------------------------------------------------------------- references
+            if throw is not None and not throw.get("started") and t >= throw["t_rel"] - throw["D"]:
+                # windup from wherever the cup really is (at or below the planned pose)
+                _, th_now = virtual_angles(throw["cup"], ref_pan.th, ref_tilt.th)
+                throw["th_s"] = min(th_now, throw["th_s"] + 0.02)
+                throw["D"] = 2 * (throw["u"][0] - throw["th_s"]) / throw["u"][1]
+                throw["started"] = True
+            if throw is not None and throw.get("started"):
+                cup = throw["cup"]
+                th_r, w_r, ph_r = throw["u"]
+                tau = t - throw["t_rel"]
+                if tau < 0:
+                    acc = w_r / throw["D"]
+                    s_ = tau + throw["D"]
+                    thv, wv, av = throw["th_s"] + 0.5 * acc * s_**2, acc * s_, acc
+                elif t <= throw["t_stop"]:
+                    thv, wv, av = th_r + w_r * tau - 0.5 * sim.release_decel * tau**2, w_r - sim.release_decel * tau, -sim.release_decel
+                else:
+                    thv, wv, av = None, None, None
+                if thv is not None:
+                    pan_a, tilt_a = arm_angles(cup, ph_r, thv)
+                    sgn = 1.0 if cup == "A" else -1.0
+                    ref_tilt.th, ref_tilt.w, ref_tilt.a = tilt_a, sgn * wv, sgn * av
+                    pan_swing.step(pan_a)
+                    if not throw["released"] and tau >= 0:
+                        throw["released"] = True
+                        throws += 1
+                        b = throw["k"] % 2 if throw["k"] % 2 < sim.balls else None
+                        if b is not None and b in parked:
+                            b = None
+                        catcher = "B" if cup == "A" else "A"
+                        f = Flight(len(flights), b if b is not None else -1, cup, catcher, t, "throw",
+                                   u=tuple(float(x) for x in throw["u"]))
+                        f.J = throw["J"]
+                        p_r, v_r = release_state(throw["u"], L)
+                        f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model)
+                        f.ekf.start(t, p_r, v_r, self.wind_estimate)
+                        flights.append(f)
+                        if b is not None:
+                            active.append(f)
+                        else:
+                            f.outcome = "empty"
+                else:
+                    ref_tilt.w = ref_tilt.a = 0.0
+                    throw = None
+                    k_next += 1
+            if throw is None or not throw.get("started"):
+                # catching or holding
+                target = hold_target
+                # serve the flight that comes down first
+                cands = [f for f in active if f.outcome == "flying" and f.t_release < t]
+                cands.sort(key=lambda f: f.predictions[-1][1] if f.predictions else f.t_release + T)
+                catch_for = cands[0] if cands else None
+                if throw is not None:
+                    # planned, not started: hold the tilt and bring the pan to the throw's
+                    # so that it is still when the ball leaves
+                    # and lower the cup, gently (the ball must not lift off), to the windup
+                    # pose from which a constant sim.throw_accel reaches the release
+                    th_r, w_r, ph_r = throw["u"]
+                    th_wind = th_r - w_r * w_r / (2 * sim.throw_accel)
+                    _, th_now = virtual_angles(throw["cup"], ref_pan.th, ref_tilt.th)
+                    target = (None, hold_target[1])
+                    if th_now > th_wind:
+                        tilt_settle.step(arm_angles(throw["cup"], ph_r, th_wind)[1])
+                    else:
+                        ref_tilt.w = ref_tilt.a = 0.0
+                    pan_swing.step(arm_angles(throw["cup"], ph_r, 0.0)[0])
+                elif catch_for is not None and catch_for.predictions:
+                    _, pc_t, pc = catch_for.predictions[-1]
+                    if t < pc_t - 0.03:
+                        phi_c, th_c = crossing_angles(type("C", (), {"p": pc})(), L)
+                        target = arm_angles(catch_for.catcher, phi_c, th_c)
+                        hold_target = target
+                elif catch_for is not None:
+                    phi_n = self._target(catch_for.thrower if catch_for.thrower != "feed" else
+                                         ("B" if catch_for.catcher == "A" else "A")).phi_c
+                    target = arm_angles(catch_for.catcher, phi_n, self.catch_theta)
+                    hold_target = target
+                if throw is None:
+                    ref_tilt.step(max(-0.52, min(0.52, target[1])))
+                if target[0] is not None:
+                    ref_pan.step(max(-0.17, min(0.17, target[0])))
+            # ---------------------------------------------------------------- plant + physics
+            tilt.step(ref_tilt.th, ref_tilt.w, ref_tilt.a)
+            pan.step(ref_pan.th, ref_pan.w, ref_pan.a)
+            world.set_arm(pan.plant.theta, pan.plant.omega, tilt.plant.theta, tilt.plant.omega)
+            w_true = self.wind.at(t)
+            states = world.step(w_true)
+            hist.append([s[0] for s in states])
+            state_hist.append(states)
+            for f in active:
+                if f.t_contact is None and f.outcome == "flying" and t > f.t_release + 0.15 \
+                        and world.touching_arm(f.ball):
+                    f.t_contact = t
+                    back = min(len(state_hist), 41)
+                    f.contact_state = (t - (back - 1) * dt, state_hist[-back][f.ball])
+            if trace is not None and step % 5 == 0:
+                trace.append((t, pan.plant.theta, tilt.plant.theta, ref_tilt.th, [tuple(s[0]) for s in states],
+                              [tuple(s[1]) for s in states]))
+            # ---------------------------------------------------------------- camera
+            if t >= next_frame - 1e-9:
+                t_mid = t - sim.exposure / 2
+                n_back = int(round(sim.exposure / dt))
+                if len(hist) > n_back:
+                    paths = [np.array([hist[-1 - n_back][i], hist[-1][i]]) for i in range(len(states))
+                             if i not in parked]
+                    img = self.renderer.render(paths, out=frame_buf).copy()
+                    frame_queue.append((t + sim.latency, t_mid, img))
+                next_frame += frame_period
+            while frame_queue and frame_queue[0][0] <= t + 1e-9:
+                _, t_mid, img = frame_queue.popleft()
+                frames_seen += 1
+                for f in active:
+                    if f.outcome != "flying" or f.ekf is None or t_mid < f.t_release:
+                        continue
+                    f.ekf.predict(t_mid)
+                    z, _ = f.ekf.measurement()
+                    if not (0 < z[2] < 200):
+                        continue
+                    half = int(2.5 * z[2] + 18)
+                    dets = detect_balls(img, self.tracker_cfg, camera=self.cam,
+                                        rois=[(int(z[0]) - half, int(z[1]) - half, 2 * half, 2 * half)])
+                    best = None
+                    for d in dets:
+                        zm = (d.centre[0], d.centre[1], d.radius)
+                        g = f.ekf.gate(zm)
+                        if g < 40 and (best is None or g < best[0]):
+                            best = (g, zm)
+                    if best is not None:
+                        f.ekf.update(t_mid, best[1])
+                        f.estimates.append((t_mid, f.ekf.x.copy(), best[1]))
+                        f.frames += 1
+                        detections += 1
+                    c = f.ekf.crossing(L)
+                    if c is not None:
+                        f.predictions.append((t, c.t, c.p))
+                        self.wind_estimate = 0.9 * self.wind_estimate + 0.1 * f.ekf.x[6:8] \
+                            if f.ekf.n_updates > 5 else self.wind_estimate
+            # ---------------------------------------------------------------- bookkeeping
+            for f in list(active):
+                if f.outcome != "flying":
+                    active.remove(f)
+                    continue
+                p_true = states[f.ball][0]
+                last_pred = f.predictions[-1][1] if f.predictions else f.t_release + T
+                if p_true[2] < -0.6 or t > last_pred + 0.15:
+                    # scored by the world, not the controller: is the ball resting in the cup?
+                    seat = self._seat(f.catcher, pan.plant.theta, tilt.plant.theta)
+                    v_true = states[f.ball][1]
+                    ok = (np.linalg.norm(np.asarray(p_true) - seat) < 0.045 and np.linalg.norm(v_true) < 1.5)
+                    self._score(f, true_k, w_true)
+                    if ok:
+                        f.outcome = "caught"
+                        catches += 1
+                        run_len += 1
+                        longest = max(longest, run_len)
+                    else:
+                        f.outcome = "dropped"
+                        drops += 1
+                        run_len = 0
+                        world.place_ball(f.ball, (3.0 + f.ball, 3.0, 0.0))
+                        parked.add(f.ball)
+                        # the helper feeds it to where it would have landed after its next throw
+                        nxt = next(j for j in range(k_next, k_next + 8)
+                                   if j % 2 == f.ball % 2 and t_start + j * h > t + 0.9 - T and j >= k_next)
+                        catcher_n = PATTERN[(nxt + 2) % 4]
+                        pending_feeds.append((f.ball, catcher_n, t_start + nxt * h + T, nxt))
+                    if f.origin == "throw" and f.observed_error is not None \
+                            and max(abs(f.observed_error[0]), abs(f.observed_error[1])) < sim.learn_gate:
+                        self.r2r.update(f.thrower, f.J, np.asarray(f.observed_error))
+                    active.remove(f)
+            if progress is not None and step % 10000 == 0:
+                progress(t, catches, drops)
+        world.close()
+        pred_err = [fl.true_error[0] for fl in flights if fl.true_error]
+        time_err = [fl.true_error[1] for fl in flights if fl.true_error]
+        self.flights = flights
+        return SimResult(
+            sim.to_dict(), self.seed, catches, drops, feeds, throws, longest,
+            _stats(pred_err), _stats(time_err), self.restitution, _time.perf_counter() - wall0,
+            [fl.summary() for fl in flights], self.r2r.history,
+            {"frames": frames_seen, "detections": detections})
+
+    def _score(self, f: Flight, true_k: float, w_true) -> None:
+        """Compare the prediction made ``horizon`` before the true catch with the true
+        free-flight crossing, and record the tracker-observed landing error for learning."""
+        L, sim = self.L, self.sim
+        if f.origin == "throw" and f.ekf is not None and f.ekf.n_updates >= 5:
+            # the learning signal: where the tracker's final fit says the ball came down
+            # through the catch height (radial, lateral, time miss)
+            tgt = self._target(f.thrower)
+            z_t = L * math.sin(tgt.theta_c)
+            above = [(te, x) for te, x, _ in f.estimates if x[2] > z_t + 0.05 and x[5] < 0]
+            c_obs = None
+            if above:
+                te, x = above[-1]
+                c_obs = predict_plane(te, x[:6], z_t, f.ekf.k, 9.81, x[6:8])
+            if c_obs is not None:
+                f.observed_error = tuple(float(x) for x in self.model.landing_error(c_obs, f.t_release, tgt))
+        if f.contact_state is None:
+            return
+        # the true free flight from 40 ms before the ball first touched a cup
+        t0, (p0, v0) = f.contact_state
+        c = predict_crossing(t0, tuple(p0) + tuple(v0), L, true_k, 9.81, (w_true[0], w_true[1]), h=0.002)
+        if c is None:
+            return
+        f.true_crossing = (c.t, c.p)
+        before = [pr for pr in f.predictions if pr[0] <= c.t - sim.horizon]
+        if before:
+            _, tc, pc = before[-1]
+            f.true_error = (float(np.linalg.norm(np.asarray(pc) - np.asarray(c.p))), abs(tc - c.t))

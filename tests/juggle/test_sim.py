@@ -1,0 +1,52 @@
+import pytest
+
+from eyehand.juggle.config import JugglerConfig
+from eyehand.juggle.identify import AxisIdentification, Identification
+from eyehand.juggle.sim import JuggleSim, SimConfig
+from eyehand.juggle.wind import WindConfig
+
+
+def _ident(cfg):
+    def axis(a):
+        s = a.amp_gain * a.volts_per_code
+        i = a.amp_offset - s * a.code_zero
+        return AxisIdentification(a.name, s, i, s, i, a.F_v, a.F_c, a.J_eff, (a.F_v,) * 2,
+                                  (a.F_c,) * 2, a.F_v, a.F_c, a.J_eff, ())
+    return Identification(axis(cfg.tilt), axis(cfg.pan))
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    cfg = JugglerConfig()
+    sim = JuggleSim(SimConfig(duration=3.0, wind=WindConfig("gusty")), seed=0, cfg=cfg, ident=_ident(cfg))
+    return sim, sim.run()
+
+
+def test_short_run_is_consistent(short_run):
+    sim, res = short_run
+    d = res.to_dict()
+    assert d["schema_version"] == 1
+    assert res.throws >= 4
+    assert res.catches + res.drops <= len(res.flights)
+    # the camera ran at 30 fps and the tracker found the balls in flight
+    assert res.tracking["frames"] == pytest.approx(3.0 * 30, abs=2)
+    assert res.tracking["detections"] > 20
+    assert abs(res.restitution["measured"] - res.restitution["target"]) < 0.01
+
+
+def test_first_throw_is_caught_and_predicted():
+    cfg = JugglerConfig()
+    sim = JuggleSim(SimConfig(duration=1.7, balls=1), seed=0, cfg=cfg, ident=_ident(cfg))
+    sim.run()
+    first = next(f for f in sim.flights if f.origin == "throw")
+    assert first.outcome == "caught"
+    # the 300 ms-ahead catch prediction against the true free flight: the literature's
+    # 2 cm / 5 ms bar
+    assert first.true_error[0] < 0.02 and first.true_error[1] < 0.005
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="air"):
+        SimConfig(throw_interval=0.3, flight_time=0.86)
+    with pytest.raises(ValueError, match="balls"):
+        SimConfig(balls=3)
