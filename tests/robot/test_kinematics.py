@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from eyehand.robot import dh, ik_analytic, model
 from eyehand.robot.kinematics import ArmKinematics
@@ -144,3 +146,36 @@ def test_workspace_maps_and_extent():
     assert np.all(np.isnan(m.manipulability[outside]))
     with pytest.raises(ValueError, match="plane"):
         workspace_map("yz")
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in model.JOINT_LIMITS]))
+def test_property_every_configuration_is_one_of_its_pose_branches(q):
+    q = np.array(q)
+    pose = dh.dh_tool_pose(q)
+    sol = ik_analytic.solve_pose(pose)
+    assert sol.ok
+    for qs in sol.solutions:
+        np.testing.assert_allclose(dh.dh_tool_pose(qs), pose, atol=1e-9)
+    # On the base axis with a vertical approach, yaw and roll turn about one line and only
+    # their sum is defined, so q itself need not be returned. Elsewhere it is; near the
+    # stretched elbow (q3 ~ 0) acos keeps only half the digits: sqrt(eps) ~ 1e-8.
+    if np.hypot(*pose[:2, 3]) > 1e-9 or np.hypot(*pose[:2, 2]) > 1e-9:
+        assert np.min(np.abs(sol.solutions - q).max(axis=1)) < 1e-6
+
+
+def test_on_the_base_axis_the_approach_fixes_the_arm_plane():
+    # Put the tool point on the base axis with a tilted approach: with q2 = 0.5, q3 = -1
+    # the wrist sits at u = L2 sin(0.5) - L3 sin(0.5) < 0 off the axis; a tool pitch phi
+    # with Lt sin(phi) = -u brings the tool point back onto it.
+    q2, q3 = 0.5, -1.0
+    u = model.UPPER_ARM * np.sin(q2) + model.FOREARM * np.sin(q2 + q3)
+    phi = np.arcsin(-u / model.WRIST_TO_TOOL)
+    q = np.array([1.0, q2, q3, phi - q2 - q3, 0.3])
+    pose = dh.dh_tool_pose(q)
+    assert np.hypot(*pose[:2, 3]) < 1e-15
+    sol = ik_analytic.solve_pose(pose)
+    assert np.min(np.abs(sol.solutions - q).max(axis=1)) < 1e-9
+    # the point-only entry assumes azimuth 0 there and cannot see the tilt's direction
+    assert not np.any(np.all(np.abs(ik_analytic.solve(*ik_analytic.task_from_pose(pose)).solutions
+                                    - q) < 1e-6, axis=1))

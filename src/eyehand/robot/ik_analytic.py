@@ -30,7 +30,10 @@ from eyehand.robot import model as arm
 BRANCHES = (("front", "up"), ("front", "down"), ("back", "up"), ("back", "down"))
 #: Reason codes of :func:`solve_batch`.
 OK, OUT_OF_REACH, JOINT_LIMITS = 0, 1, 2
-_ON_AXIS = 1e-12
+#: A tool point closer than this to the base axis (m) leaves the arm's plane to the caller.
+_ON_AXIS = 1e-9
+#: Round-off allowance at the joint limits (rad): a solution that far outside is clipped in.
+LIMIT_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -64,10 +67,11 @@ def _wrap(angle):
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
-def pose_from_task(p, pitch: float, roll: float) -> np.ndarray:
-    """``base_T_tool`` (4×4) of a task target (see the module docstring)."""
+def pose_from_task(p, pitch: float, roll: float, azimuth: float = 0.0) -> np.ndarray:
+    """``base_T_tool`` (4×4) of a task target (see the module docstring); ``azimuth`` is the
+    arm plane's, used only when the tool point is on the base axis."""
     p = np.asarray(p, dtype=float)
-    alpha = np.arctan2(p[1], p[0]) if np.hypot(p[0], p[1]) > _ON_AXIS else 0.0
+    alpha = np.arctan2(p[1], p[0]) if np.hypot(p[0], p[1]) > _ON_AXIS else azimuth
     b = pitch + np.pi / 2
     ca, sa, cb, sb, cr, sr = np.cos(alpha), np.sin(alpha), np.cos(b), np.sin(b), np.cos(roll), np.sin(roll)
     rz_a = np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1]])
@@ -83,21 +87,26 @@ def task_from_pose(base_T_tool: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Inverse of :func:`pose_from_task`: ``(p, pitch, roll)`` of a reachable-type pose.
 
     The orientation is projected on the arm's plane; a pose whose approach axis leaves that
-    plane has no exact 5-DOF solution, and the result is the nearest in-plane target.
+    plane has no exact 5-DOF solution, and the result is the nearest in-plane target. On the
+    base axis the plane is taken at azimuth 0; :func:`solve_pose` handles that case fully.
     """
+    return _task_from_pose(base_T_tool, None)
+
+
+def _task_from_pose(base_T_tool: np.ndarray, azimuth: float | None):
     p = base_T_tool[:3, 3].copy()
     rot = base_T_tool[:3, :3]
-    alpha = np.arctan2(p[1], p[0]) if np.hypot(p[0], p[1]) > _ON_AXIS else 0.0
+    alpha = np.arctan2(p[1], p[0]) if np.hypot(p[0], p[1]) > _ON_AXIS else (azimuth or 0.0)
     r_hat = np.array([np.cos(alpha), np.sin(alpha), 0.0])
     a = rot[:, 2]
     pitch = float(np.arctan2(-a[2], a @ r_hat))
-    r0 = pose_from_task(p, pitch, 0.0)[:3, :3]
+    r0 = pose_from_task(p, pitch, 0.0, alpha)[:3, :3]
     rr = r0.T @ rot
     roll = float(np.arctan2(rr[1, 0], rr[0, 0]))
     return p, pitch, roll
 
 
-def solve_batch(p, pitch, roll, limits: np.ndarray | None = None):
+def solve_batch(p, pitch, roll, limits: np.ndarray | None = None, azimuth=0.0):
     """Vectorised analytic IK over N targets.
 
     Parameters
@@ -108,6 +117,9 @@ def solve_batch(p, pitch, roll, limits: np.ndarray | None = None):
         Tool pitch and roll (rad), as in the module docstring.
     limits : (5, 2) ndarray, optional
         Joint limits; :data:`eyehand.robot.model.JOINT_LIMITS` by default.
+    azimuth : float or (N,) array_like
+        Azimuth of the arm's plane for tool points on the base axis (elsewhere the point
+        fixes it).
 
     Returns
     -------
@@ -127,7 +139,8 @@ def solve_batch(p, pitch, roll, limits: np.ndarray | None = None):
     l2, l3, lt, h = arm.UPPER_ARM, arm.FOREARM, arm.WRIST_TO_TOOL, arm.SHOULDER_HEIGHT
 
     r = np.hypot(p[:, 0], p[:, 1])
-    alpha = np.where(r > _ON_AXIS, np.arctan2(p[:, 1], p[:, 0]), 0.0)
+    alpha = np.where(r > _ON_AXIS, np.arctan2(p[:, 1], p[:, 0]),
+                     np.broadcast_to(np.asarray(azimuth, dtype=float), (n,)))
     radial = r - lt * np.cos(pitch)          # wrist point along r̂
     v = p[:, 2] + lt * np.sin(pitch) - h     # wrist point above the shoulder axis
     cos_q3 = (radial**2 + v**2 - l2**2 - l3**2) / (2 * l2 * l3)
@@ -145,12 +158,14 @@ def solve_batch(p, pitch, roll, limits: np.ndarray | None = None):
         phi = s * (pitch + np.pi / 2)        # q2 + q3 + q4 = angle of a from +z in the plane
         q4 = _wrap(phi - q2 - q3)
         q5 = _wrap(roll if base == "front" else roll - np.pi)
-        # The roll range is wider than 2π−… on one side only: try one turn the other way.
-        q5 = np.where(q5 > limits[4, 1], q5 - 2 * np.pi, q5)
-        q5 = np.where(q5 < limits[4, 0], q5 + 2 * np.pi, q5)
+        # The roll range spans less than 2π: if the wrapped angle misses it, one turn the
+        # other way may land inside.
+        q5 = np.where(q5 > limits[4, 1] + LIMIT_TOL, q5 - 2 * np.pi, q5)
+        q5 = np.where(q5 < limits[4, 0] - LIMIT_TOL, q5 + 2 * np.pi, q5)
         q[:, k] = np.stack([q1, _wrap(q2), q3, q4, q5], axis=1)
     q[~reach] = np.nan
-    inside = np.all((q >= limits[:, 0]) & (q <= limits[:, 1]), axis=2)
+    inside = np.all((q >= limits[:, 0] - LIMIT_TOL) & (q <= limits[:, 1] + LIMIT_TOL), axis=2)
+    q = np.where(np.isnan(q), q, np.clip(q, limits[:, 0], limits[:, 1]))
     valid = inside & reach[:, None]
     reason = np.where(valid.any(axis=1), OK, np.where(reach, JOINT_LIMITS, OUT_OF_REACH))
     return q, valid, reason
@@ -163,12 +178,13 @@ def _wrap_scalar(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def _solve_scalar(x: float, y: float, z: float, pitch: float, roll: float, limits) -> tuple:
+def _solve_scalar(x: float, y: float, z: float, pitch: float, roll: float, limits,
+                  azimuth: float = 0.0) -> tuple:
     """The algebra of :func:`solve_batch` for one target in plain floats (no array
     overhead); returns ``(rows, reach_ok)`` with rows ``[(branch, q, inside)]``."""
     l2, l3, lt, h = arm.UPPER_ARM, arm.FOREARM, arm.WRIST_TO_TOOL, arm.SHOULDER_HEIGHT
     r = math.hypot(x, y)
-    alpha = math.atan2(y, x) if r > _ON_AXIS else 0.0
+    alpha = math.atan2(y, x) if r > _ON_AXIS else azimuth
     radial = r - lt * math.cos(pitch)
     v = z + lt * math.sin(pitch) - h
     cos_q3 = (radial * radial + v * v - l2 * l2 - l3 * l3) / (2 * l2 * l3)
@@ -183,21 +199,25 @@ def _solve_scalar(x: float, y: float, z: float, pitch: float, roll: float, limit
         q2 = math.atan2(s * radial, v) - math.atan2(l3 * math.sin(q3), l2 + l3 * math.cos(q3))
         q4 = _wrap_scalar(s * (pitch + math.pi / 2) - q2 - q3)
         q5 = _wrap_scalar(roll if base == "front" else roll - math.pi)
-        if q5 > limits[4][1]:
+        if q5 > limits[4][1] + LIMIT_TOL:
             q5 -= 2 * math.pi
-        elif q5 < limits[4][0]:
+        elif q5 < limits[4][0] - LIMIT_TOL:
             q5 += 2 * math.pi
         q = (q1, _wrap_scalar(q2), q3, q4, q5)
-        inside = all(lo <= qi <= hi for qi, (lo, hi) in zip(q, limits))
+        inside = all(lo - LIMIT_TOL <= qi <= hi + LIMIT_TOL for qi, (lo, hi) in zip(q, limits))
+        if inside:
+            q = tuple(min(max(qi, lo), hi) for qi, (lo, hi) in zip(q, limits))
         rows.append((name, q, inside))
     return rows, True
 
 
-def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None) -> IKSolution:
+def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None,
+          azimuth: float = 0.0) -> IKSolution:
     """Every valid joint solution of one target, or the reason there is none.
 
     Same algebra and branch order (:data:`BRANCHES`) as :func:`solve_batch`, in scalar
-    floats so that one call costs microseconds.
+    floats so that one call costs microseconds. ``azimuth`` is the arm plane's, used only
+    for a tool point on the base axis.
     """
     try:
         x, y, z = (float(c) for c in p)
@@ -213,7 +233,7 @@ def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None) 
     else:
         limits = np.asarray(limits, dtype=float)
         limit_list = limits.tolist()
-    rows, reach = _solve_scalar(x, y, z, pitch, roll, limit_list)
+    rows, reach = _solve_scalar(x, y, z, pitch, roll, limit_list, float(azimuth))
     good = [(name, q) for name, q, inside in rows if inside]
     if good:
         return IKSolution(np.array([q for _, q in good]), tuple(n for n, _ in good), None)
@@ -233,6 +253,36 @@ def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None) 
     return IKSolution(np.empty((0, 5)), (), "joint limits: " + "; ".join(parts))
 
 
+def solve_pose(base_T_tool: np.ndarray, limits: np.ndarray | None = None) -> IKSolution:
+    """Every valid solution for a pose ``base_T_tool`` (one the arm can take exactly).
+
+    Off the base axis this is ``solve(*task_from_pose(pose))``. On it the pose does not fix
+    the arm's plane through the tool point: the approach axis does, if it is not vertical;
+    if it is, yaw and roll turn about one line and only their sum is fixed, so a spread of
+    yaw angles across the base range is tried and every valid split returned.
+    """
+    base_T_tool = np.asarray(base_T_tool, dtype=float)
+    p = base_T_tool[:3, 3]
+    if math.hypot(p[0], p[1]) > _ON_AXIS:
+        return solve(*task_from_pose(base_T_tool), limits=limits)
+    a = base_T_tool[:3, 2]
+    if math.hypot(a[0], a[1]) > 1e-9:
+        candidates = [math.atan2(a[1], a[0])]
+    else:
+        lim = arm.JOINT_LIMITS if limits is None else np.asarray(limits, dtype=float)
+        candidates = np.linspace(lim[0, 0], lim[0, 1], 9).tolist()
+    found, names, reason = [], [], None
+    for alpha in candidates:
+        pp, pitch, roll = _task_from_pose(base_T_tool, alpha)
+        sol = solve(pp, pitch, roll, limits=limits, azimuth=alpha)
+        found.extend(sol.solutions)
+        names.extend(sol.branches)
+        reason = reason or sol.reason
+    if found:
+        return IKSolution(np.array(found), tuple(names), None)
+    return IKSolution(np.empty((0, 5)), (), f"on the base axis: {reason}")
+
+
 def solve_path(poses: np.ndarray, q_start: np.ndarray) -> np.ndarray:
     """Joint path ``(N, 5)`` through poses ``(N, 4, 4)``, each the solution nearest the
     previous one (so the path stays on one branch); raises ``ValueError`` naming the
@@ -240,7 +290,7 @@ def solve_path(poses: np.ndarray, q_start: np.ndarray) -> np.ndarray:
     q_prev = np.asarray(q_start, dtype=float)
     out = np.empty((len(poses), 5))
     for k, pose in enumerate(poses):
-        sol = solve(*task_from_pose(pose))
+        sol = solve_pose(pose)
         if not sol.ok:
             raise ValueError(f"pose {k} of {len(poses)} unreachable: {sol.reason}")
         q_prev = out[k] = sol.closest_to(q_prev)
