@@ -19,8 +19,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from eyehand.servo.features import interaction_matrix, point_features
 from eyehand.servo.laws import ibvs_velocity, pbvs_velocity
 from eyehand.servo.pose import square_corners, tile_pose_from_corners

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.linalg import lapack
 
-from eyehand.servo.se3 import inv_pose, theta_u_from_matrix
+from eyehand.servo.se3 import theta_u_from_matrix
 
 PBVS_LAWS = ("cd_T_c", "c_T_o")
 

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from eyehand.servo.features import INTERACTIONS, estimate_interaction, features_from_points, point_features
+from eyehand.servo.features import INTERACTIONS, estimate_interaction, point_features
 from eyehand.servo.laws import PBVS_LAWS, AdaptiveGain, ibvs_velocity, pbvs_error, pbvs_velocity, saturate_twist
 from eyehand.servo.pose import square_corners, tile_pose_from_corners
 from eyehand.servo.se3 import exp_twist, inv_pose, theta_u_from_matrix
