@@ -1,8 +1,154 @@
-"""``eyehand juggle``: placeholder until the group is built."""
+"""``eyehand juggle``: identify, design, flight, track, sim, report.
+
+Each command prints a human summary, or with ``--json`` exactly the result's ``to_dict()``.
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def _emit(args, payload: dict, text: str) -> int:
+    if args.json:
+        print(json.dumps(payload, indent=2, default=float))
+    else:
+        print(text)
+    return 0
+
+
+def _usage(msg: str) -> int:
+    print(f"eyehand juggle: {msg}", file=sys.stderr)
+    return 2
+
+
+def _identify(args) -> int:
+    from eyehand.juggle.config import JugglerConfig
+    from eyehand.juggle.identify import identify
+    from eyehand.juggle.report import identification_markdown
+
+    ident = identify(JugglerConfig(), seed=args.seed)
+    return _emit(args, ident.to_dict(), identification_markdown(ident))
+
+
+def _design(args) -> int:
+    from eyehand.juggle.spec import spec_table
+
+    table = spec_table()
+    d = table.to_dict()
+    text = table.markdown()
+    for axis, des in table.designs.items():
+        kc, ti, td = des.labview
+        text += (f"\n{axis}: PID Kp={des.pid.Kp:.4g} Ki={des.pid.Ki:.4g} Kd={des.pid.Kd:.4g}  "
+                 f"LabVIEW Kc={kc:.4g} Ti={ti:.4g} min Td={td:.4g} min; LQR K=({des.lqr.K_int:.4g}, "
+                 f"{des.lqr.K_pos:.4g}, {des.lqr.K_vel:.4g}); root-locus lead K={des.root_locus.gains.K:.4g} "
+                 f"(linear overshoot {des.root_locus_linear_overshoot:.1f} %)")
+    return _emit(args, d, text)
+
+
+def _flight(args) -> int:
+    from eyehand.juggle.config import BallConfig
+    from eyehand.juggle.flight import METHODS, summarize
+    from eyehand.juggle.report import flight_comparison, flight_markdown
+
+    if not 0.40 <= args.cd <= 0.60:
+        return _usage(f"--cd {args.cd}: the drag coefficient of a ping-pong ball is 0.40-0.60")
+    if args.dt_ms <= 0:
+        return _usage(f"--dt-ms must be positive, got {args.dt_ms}")
+    ball = BallConfig(drag_coefficient=args.cd)
+    if args.speed is not None:
+        a = math.radians(args.angle_deg)
+        v0 = [args.speed * math.cos(a), 0.0, args.speed * math.sin(a)]
+        res = {m: summarize([0, 0, 0], v0, ball, method=m, dt=args.dt_ms / 1000).to_dict() for m in METHODS}
+        text = "\n".join(f"{m:10s} range {r['range']:.4f} m  apex {r['apex']:.4f} m  flight {r['flight_time']:.4f} s"
+                         for m, r in res.items())
+        return _emit(args, {"schema_version": 1, "v0": v0, "results": res}, text)
+    fc = flight_comparison(args.dt_ms / 1000, ball=ball)
+    return _emit(args, fc, flight_markdown(fc))
+
+
+def _track(args) -> int:
+    from eyehand.juggle.report import tracker_accuracy
+
+    if args.frames < 1 or args.blur < 0:
+        return _usage("--frames must be >= 1 and --blur >= 0")
+    r = tracker_accuracy(args.frames, args.blur, args.seed, args.clutter)
+    text = (f"{r['detected']}/{r['frames']} balls found with {args.blur:g} px blur and {args.clutter} clutter objects; "
+            f"centre error mean {r['centre_error_px']['mean']:.3f} px, max {r['centre_error_px']['max']:.3f} px; "
+            f"radius bias {r['radius_bias_px']:+.3f} px (std {r['radius_std_px']:.3f} px)")
+    return _emit(args, r, text)
+
+
+def _sim(args) -> int:
+    from eyehand.juggle.report import learning_curve, sim_plots
+    from eyehand.juggle.sim import JuggleSim, SimConfig
+    from eyehand.juggle.wind import WindConfig
+
+    if args.duration <= 0:
+        return _usage(f"--duration must be positive, got {args.duration}")
+    try:
+        wind = WindConfig(args.wind, speed=args.wind_speed)
+        cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
+                        model_cd_scale=1.1 if args.biased_model else 1.0,
+                        use_wind_estimate=not args.biased_model)
+    except ValueError as e:
+        return _usage(str(e))
+
+    def progress(t, c, d):
+        if not args.json:
+            print(f"  t={t:7.1f} s  catches {c}  drops {d}", file=sys.stderr)
+    res = JuggleSim(cfg, seed=args.seed).run(progress=progress)
+    out = res.to_dict()
+    out["learning"] = learning_curve(res)
+    if args.plots:
+        Path(args.plots).mkdir(parents=True, exist_ok=True)
+        p = Path(args.plots) / f"juggle_sim_seed{args.seed}_{args.wind}.png"
+        sim_plots(res, p)
+        out["plot"] = str(p)
+    pe, te = res.prediction_error_m, res.prediction_time_error_s
+    text = (f"{args.duration:g} s, {args.balls} balls, wind {args.wind} {args.wind_speed:g} m/s, seed {args.seed}: "
+            f"{res.catches} catches, {res.drops} drops, longest run {res.longest_run}, {res.throws} throws; "
+            f"catch prediction at {cfg.horizon * 1000:.0f} ms: median {1000 * pe.get('median', math.nan):.1f} mm / "
+            f"p95 {1000 * pe.get('p95', math.nan):.1f} mm, time median {1000 * te.get('median', math.nan):.1f} ms / "
+            f"p95 {1000 * te.get('p95', math.nan):.1f} ms; wall time {res.wall_time_s:.0f} s")
+    if not args.json:
+        out.pop("flights")
+    return _emit(args, out, text)
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("juggle", help="juggle commands")
+    parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
+    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim}")
+
+    def cmd(name, func, help_):
+        p = sub.add_parser(name, help=help_)
+        p.add_argument("--json", action="store_true", help="print the result as JSON")
+        p.set_defaults(func=func)
+        return p
+
+    p = cmd("identify", _identify, "identify DAC→current, friction and inertia on the simulated plant")
+    p.add_argument("--seed", type=int, default=0)
+    cmd("design", _design, "root-locus, PID and LQR designs and the spec table on the nonlinear plant")
+    p = cmd("flight", _flight, "ball flight: iterative vs RK4 vs DOP853 against the closed form")
+    p.add_argument("--speed", type=float, help="launch speed m/s (omit for the comparison table)")
+    p.add_argument("--angle-deg", type=float, default=80.0, help="launch elevation, degrees")
+    p.add_argument("--cd", type=float, default=0.47, help="drag coefficient")
+    p.add_argument("--dt-ms", type=float, default=1.0, help="integration step, ms")
+    p = cmd("track", _track, "ball detector accuracy on synthetic blurred, cluttered frames")
+    p.add_argument("--frames", type=int, default=40)
+    p.add_argument("--blur", type=float, default=8.0, help="motion blur, px")
+    p.add_argument("--clutter", type=int, default=10, help="distractor objects per frame")
+    p.add_argument("--seed", type=int, default=0)
+    p = cmd("sim", _sim, "two-ball juggling in PyBullet with the camera in the loop")
+    p.add_argument("--balls", type=int, default=2, choices=(1, 2))
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
+    p.add_argument("--wind", default="none", choices=("none", "steady", "gusty"))
+    p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--biased-model", action="store_true",
+                   help="planner and filter use C_d +10 %% and ignore the wind estimate (learning test)")
+    p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")

@@ -125,6 +125,8 @@ def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: P
             if b.radius * d > cfg.max_radius * 1.3 or (b.radius + 1.0) * d < cfg.min_radius:
                 continue
             x, y, w, h = b.bbox
+            if max(w, h) > 3 * min(w, h) + 2:
+                continue  # a bar, not a ball (even a blurred one is at most ~2:1 here)
             rois.append((x * d - m - d, y * d - m - d, (w + 2) * d + 2 * m, (h + 2) * d + 2 * m))
     found: list[BallDetection] = []
     for roi in rois:
