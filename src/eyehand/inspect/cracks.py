@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from eyehand.vision.color import to_gray
 
@@ -36,7 +35,7 @@ DETECTORS = ("classical", "learned")
 class CrackDetectorParams:
     """Parameters of the classical detector (pixels and gray levels)."""
 
-    sigmas: tuple[float, ...] = (1.0, 2.0, 3.0)
+    sigmas: tuple[float, ...] = (1.0, 2.0)
     closing_radius: int = 6
     contrast: float = 22.0
     softness: float = 5.0
@@ -46,24 +45,29 @@ class CrackDetectorParams:
     border_px: int = 3
 
 
-def _hessian_valley(gray: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Largest Hessian eigenvalue (σ²-normalised) and elongation at one scale."""
+def _valley_at(gray: np.ndarray, idx: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Largest Hessian eigenvalue (σ²-normalised) and elongation at one scale, at the
+    flat pixel indices ``idx`` only (the filtering is dense, the eigen-analysis sparse)."""
     g = cv2.GaussianBlur(gray, (0, 0), sigma)
-    dxx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3)
-    dyy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
-    dxy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3)
+    dxx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3).ravel()[idx]
+    dyy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3).ravel()[idx]
+    dxy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3).ravel()[idx]
     half_trace = 0.5 * (dxx + dyy)
     root = np.sqrt((0.5 * (dxx - dyy)) ** 2 + dxy * dxy)
     l1 = half_trace + root  # > 0 across a dark valley
     l2 = half_trace - root
     with np.errstate(divide="ignore", invalid="ignore"):
         elong = np.where(l1 > 1e-6, (l1 - np.abs(l2)) / l1, 0.0)
-    return (sigma * sigma) * l1, np.clip(elong, 0.0, 1.0).astype(np.float32)
+    return (sigma * sigma) * l1, np.clip(elong, 0.0, 1.0)
 
 
 def darkness(gray: np.ndarray, radius: int) -> np.ndarray:
-    """Black-hat: how much darker than its neighbourhood each pixel is (float32)."""
-    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    """Black-hat: how much darker than its neighbourhood each pixel is (float32).
+
+    A square element (separable, so fast) of side ``2 radius + 1`` closes any dark
+    structure narrower than that.
+    """
+    se = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * radius + 1, 2 * radius + 1))
     return cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT, se).astype(np.float32)
 
 
@@ -78,27 +82,36 @@ def classical_score_map(image: np.ndarray, params: CrackDetectorParams = CrackDe
     -------
     score : (H, W) float32 ndarray in [0, 1]
     """
-    gray = to_gray(image).astype(np.float32)
-    D = darkness(gray, params.closing_radius)
-    best = None
-    elong = None
+    return _score_and_darkness(image, params)[0]
+
+
+def _score_and_darkness(image: np.ndarray, params: CrackDetectorParams):
+    g8 = to_gray(image)
+    D = darkness(g8, params.closing_radius)  # uint8 morphology is the fast path
+    gray = g8.astype(np.float32)
+    # Elongation is at most 1, so where D is well below the contrast threshold the score
+    # is ~0 whatever the shape: analyse the shape only where it can matter.
+    cand = D > params.contrast - 3.0 * params.softness
+    b = params.border_px
+    if b > 0:
+        cand[:b] = cand[-b:] = False
+        cand[:, :b] = cand[:, -b:] = False
+    idx = np.flatnonzero(cand)
+    score = np.zeros(gray.shape, np.float32)
+    if idx.size < params.min_length_px:
+        return score, D
+    best = elong = None
     for s in params.sigmas:
-        r, e = _hessian_valley(gray, s)
+        r, e = _valley_at(gray, idx, s)
         if best is None:
             best, elong = r, e
         else:
             take = r > best
             best = np.where(take, r, best)
             elong = np.where(take, e, elong)
-    z = (D * elong - params.contrast) / params.softness
-    score = 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30)))
-    b = params.border_px
-    if b > 0:
-        score[:b] = 0
-        score[-b:] = 0
-        score[:, :b] = 0
-        score[:, -b:] = 0
-    return score.astype(np.float32)
+    z = (D.ravel()[idx] * elong - params.contrast) / params.softness
+    score.ravel()[idx] = 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30)))
+    return score, D
 
 
 def crack_score_map(image: np.ndarray, *, detector: str = "classical", **options) -> np.ndarray:
@@ -124,6 +137,7 @@ def crack_mask(
     score: np.ndarray,
     image: np.ndarray | None = None,
     params: CrackDetectorParams = CrackDetectorParams(),
+    darkness_map: np.ndarray | None = None,
 ) -> np.ndarray:
     """Binary crack mask from a score map.
 
@@ -135,18 +149,21 @@ def crack_mask(
     Returns
     -------
     mask : (H, W) bool ndarray
+
+    ``darkness_map``, if given, is :func:`darkness` of the image (saves recomputing it).
     """
+    if score.max() < params.high:
+        return np.zeros(score.shape, bool)
     low = score >= params.low
     n, labels = cv2.connectedComponents(low.astype(np.uint8), connectivity=8)
     if n <= 1:
         return np.zeros(score.shape, bool)
-    peak = ndimage.maximum(score, labels, index=np.arange(1, n))
     keep = np.zeros(n, bool)
-    keep[1:] = peak >= params.high
+    keep[np.unique(labels[score >= params.high])] = True
+    keep[0] = False
     mask = keep[labels]
     if image is not None and mask.any():
-        gray = to_gray(image).astype(np.float32)
-        D = darkness(gray, params.closing_radius)
+        D = darkness_map if darkness_map is not None else darkness(to_gray(image), params.closing_radius)
         local_peak = cv2.dilate(D * mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9)))
         grown = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         mask = grown & (D >= 0.5 * local_peak) & (local_peak > 0)

@@ -247,7 +247,7 @@ def _coarse(gray: np.ndarray, max_side: int, ridges: bool = False):
     return S @ Hs, sorted(i_lines), sorted(j_lines)
 
 
-def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len):
+def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
     """Sample intensity profiles across lattice line ``fixed_axis = k``.
 
     Returns sample points (N, 2), unit normals (N, 2), profiles (N, S), offsets (S,).
@@ -256,7 +256,7 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len):
     a, b = span
     t = np.arange(a, b, 1.0)
     for t0 in t:
-        ts.append(np.linspace(t0 + 0.2, t0 + 0.8, 5))
+        ts.append(np.linspace(t0 + 0.2, t0 + 0.8, per_cell))
     ts = np.concatenate(ts) if ts else np.zeros(0)
     if fixed_axis == 0:
         lat = np.column_stack([np.full_like(ts, k), ts])
@@ -380,7 +380,7 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     sign = 1.0 if light else -1.0
 
     H = H0
-    for _ in range(2):
+    for per_cell in (2, 5):  # a quick pass to settle H, then the measuring pass
         refined = {0: {}, 1: {}}
         halfw = {0: [], 1: []}
         for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
@@ -388,7 +388,7 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
             for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
                 # Spacing in px near this line sets the profile half-length.
                 span = (rng_span[0] - 1, rng_span[1] + 1)
-                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.25, 1.0)
+                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, 1.0, 1)
                 if len(p) == 0:
                     continue
                 # The pitch in px along the normal, per sample: profiles reach 35 % of it.
@@ -396,11 +396,11 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
                 lat_p = _apply(np.linalg.inv(H), p)
                 pitch = np.linalg.norm(_apply(H, lat_p + lat_step) - p, axis=1)
                 half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
-                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.25, half_len)
+                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, per_cell)
                 inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
                 sl, sr, ok = _band_edges(prof, offs, sign)
                 ok &= inside
-                if ok.sum() < 6 or ok.sum() < 0.5 * inside.sum():
+                if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
                     continue
                 centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
                 line = _fit_line(centres)

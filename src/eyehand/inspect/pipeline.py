@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from PIL import Image
 
-from eyehand.inspect.cracks import CrackDetectorParams, crack_mask, crack_score_map
+from eyehand.inspect.cracks import CrackDetectorParams, _score_and_darkness, crack_mask, crack_score_map
 from eyehand.inspect.grid import Grid, GridNotFound, find_grid
 from eyehand.inspect.quantify import CrackStats, quantify
 from eyehand.inspect.result import ImageResult, TileResult
@@ -55,21 +55,37 @@ class InspectConfig:
         return asdict(self)
 
 
-def _rectify(image: np.ndarray, corners: np.ndarray, size: tuple[int, int]):
+def _rectify(image: np.ndarray, corners: np.ndarray, size: tuple[int, int], partial: bool):
     """Warp the quadrilateral ``corners`` (TL, TR, BR, BL) to a ``size`` = (w, h) crop.
 
-    Returns the crop, a validity mask (pixels that came from inside the image) and the
-    3×3 homography from crop pixels to image pixels.
+    Returns the crop, a validity mask (pixels that came from inside the image; None for a
+    tile wholly inside) and the 3×3 homography from crop pixels to image pixels.
     """
     w, h = size
     crop_pts = np.float32([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
     image_from_crop = cv2.getPerspectiveTransform(crop_pts, corners.astype(np.float32))
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
     crop = cv2.warpPerspective(image, image_from_crop, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
-    H, W = image.shape[:2]
-    ones = np.full((H, W), 255, np.uint8)
-    valid = cv2.warpPerspective(ones, image_from_crop, (w, h), flags=flags, borderValue=0) > 127
+    valid = None
+    if partial:
+        u, v = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+        p = cv2.perspectiveTransform(np.stack([u.ravel(), v.ravel()], 1)[None], image_from_crop)[0]
+        H, W = image.shape[:2]
+        valid = ((p[:, 0] >= 0) & (p[:, 0] <= W - 1) & (p[:, 1] >= 0) & (p[:, 1] <= H - 1)).reshape(h, w)
     return crop, valid, image_from_crop
+
+
+def _paste_back(mask_full: np.ndarray, m: np.ndarray, image_from_crop: np.ndarray, corners: np.ndarray) -> None:
+    """OR a tile's crop mask into the image mask, warping only the tile's bounding box."""
+    Hh, Ww = mask_full.shape
+    x0, y0 = np.floor(corners.min(axis=0)).astype(int).clip(0)
+    x1, y1 = np.ceil(corners.max(axis=0)).astype(int) + 1
+    x1, y1 = min(x1, Ww), min(y1, Hh)
+    if x1 <= x0 or y1 <= y0:
+        return
+    shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1.0]])
+    roi = cv2.warpPerspective(m.astype(np.uint8), shift @ image_from_crop, (x1 - x0, y1 - y0), flags=cv2.INTER_NEAREST)
+    mask_full[y0:y1, x0:x1] |= roi > 0
 
 
 def _reference_tile(path: str, size: tuple[int, int]) -> np.ndarray:
@@ -140,9 +156,9 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         ppm = float(np.sqrt(area / (tw * th)))
         size = (max(8, int(round(tw * ppm))), max(8, int(round(th * ppm))))
         if layout == "single":
-            crop, valid, image_from_crop = gray, np.ones_like(gray, bool), np.eye(3)
+            crop, valid, image_from_crop = gray, None, np.eye(3)
         else:
-            crop, valid, image_from_crop = _rectify(gray, corners, size)
+            crop, valid, image_from_crop = _rectify(gray, corners, size, partial)
         crops.append((row, col, corners, partial, ppm, crop, valid, image_from_crop))
 
     # Reference for MSE/PSNR: a user's good tile, or the median of all full tiles.
@@ -151,7 +167,9 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
     if config.reference:
         reference = _reference_tile(config.reference, ref_size)
     elif len(full) >= 3:
-        stack = np.stack([cv2.resize(c, ref_size, interpolation=cv2.INTER_AREA) for c in full])
+        # The median of up to 15 tiles spread over the wall is as good a reference as all.
+        pick = full[:: max(1, len(full) // 15)][:15]
+        stack = np.stack([cv2.resize(c, ref_size, interpolation=cv2.INTER_AREA) for c in pick])
         reference = np.median(stack, axis=0).astype(np.uint8)
     else:
         reference = None
@@ -159,23 +177,25 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
     mask_full = np.zeros((Hh, Ww), bool)
     tiles = []
     for row, col, corners, partial, ppm, crop, valid, image_from_crop in crops:
-        score = crack_score_map(crop, detector=config.detector)
-        if not valid.all():
+        if config.detector == "classical":
+            score, dark = _score_and_darkness(crop, params)
+        else:
+            score, dark = crack_score_map(crop, detector=config.detector), None
+        if valid is not None:
             score = np.where(cv2.erode(valid.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0, score, 0)
-        m = crack_mask(score, crop, params)
+        m = crack_mask(score, crop, params, darkness_map=dark)
         stats = quantify(m, ppm)
         if scale != 1.0:  # pixel measures in the original photo's pixels
             stats = replace(stats, length_px=stats.length_px * scale, mean_width_px=stats.mean_width_px * scale,
                             max_width_px=stats.max_width_px * scale)
         if reference is not None:
-            c = cv2.resize(crop, ref_size, interpolation=cv2.INTER_AREA)
+            c = crop if crop.shape[::-1] == ref_size else cv2.resize(crop, ref_size, interpolation=cv2.INTER_LINEAR)
             e, p = mse(c, reference), psnr(c, reference, data_range=255)
         else:
             e, p = None, None
         decision, reasons = _decide(stats, p, config)
         if m.any():
-            back = cv2.warpPerspective(m.astype(np.uint8), image_from_crop, (Ww, Hh), flags=cv2.INTER_NEAREST) if layout == "wall" else m.astype(np.uint8)
-            mask_full |= back > 0
+            _paste_back(mask_full, m, image_from_crop, corners)
         tiles.append(
             TileResult(
                 row=row, col=col, corners=(corners + 0.5) * scale - 0.5, partial=partial,

@@ -1,0 +1,91 @@
+"""Speed of `inspect`, side by side with OpenCV's JPEG decoder, in one run.
+
+    python bench/inspect_speed.py            # writes reports/inspect/bench.md
+
+1. In-process time of ``inspect_path`` on a 4000x3000 JPEG of a 10x8-tile wall against
+   ``cv2.imread`` of the same file (median of interleaved repeats), and their ratio.
+2. Images per second of ``inspect run --workers 1`` and ``--workers 2`` on 100 generated
+   1024x768 wall photos (whole command, writing every output).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+
+from eyehand.datasets.synthetic import generate_wall
+from eyehand.inspect import inspect_path
+
+REPORT = Path(__file__).resolve().parents[1] / "reports" / "inspect" / "bench.md"
+
+
+def big_wall(path: Path) -> None:
+    # 10 columns across 4000 px; tile aspect chosen so 8 rows fill 3000 px.
+    wall = generate_wall(7, image_size=(4000, 3000), cols_visible=(10, 10), aspects=(1.0 / 0.9375,),
+                         tilt_deg=(10, 10), texels_per_px=1.0, crack_probability=0.2)
+    path.write_bytes(wall.jpeg_bytes)
+
+
+def time_decode_vs_inspect(path: Path, repeats: int) -> dict:
+    inspect_path(path)  # warm-up: imports, first-call allocations
+    cv2.imread(str(path))
+    t_read, t_insp = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        cv2.imread(str(path))
+        t_read.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        r = inspect_path(path)
+        t_insp.append(time.perf_counter() - t)
+    grid = r.grid
+    return {"imread_ms": 1e3 * statistics.median(t_read), "inspect_ms": 1e3 * statistics.median(t_insp),
+            "ratio": statistics.median(t_insp) / statistics.median(t_read), "grid": f"{grid['rows']}x{grid['cols']}"}
+
+
+def throughput(folder: Path, workers: int, n: int) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "eyehand.inspect", "run", str(folder), "--out", out,
+                        "--workers", str(workers), "--quiet"], check=False, capture_output=True)
+        return n / (time.perf_counter() - t)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--n", type=int, default=100)
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)  # one core for both sides
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        big = tmp / "wall_4000x3000.jpg"
+        big_wall(big)
+        d = time_decode_vs_inspect(big, args.repeats)
+        walls = tmp / "walls"
+        walls.mkdir()
+        for k in range(args.n):
+            (walls / f"wall_{k:03d}.jpg").write_bytes(generate_wall(20000 + k, image_size=(1024, 768)).jpeg_bytes)
+        ips1 = throughput(walls, 1, args.n)
+        ips2 = throughput(walls, 2, args.n)
+    text = (
+        "# `inspect` speed\n\nRegenerate: `python bench/inspect_speed.py` (one core for OpenCV in-process).\n\n"
+        f"| 4000x3000 JPEG, 10x8-tile wall (found {d['grid']}) | ms |\n|---|---|\n"
+        f"| `cv2.imread` | {d['imread_ms']:.1f} |\n| `eyehand.inspect.inspect_path` | {d['inspect_ms']:.1f} |\n"
+        f"| ratio inspect / imread (target <= 3) | **{d['ratio']:.2f}** |\n\n"
+        f"| `inspect run` on {args.n} 1024x768 walls | images/s |\n|---|---|\n"
+        f"| `--workers 1` | {ips1:.2f} |\n| `--workers 2` | {ips2:.2f} |\n| speed-up | {ips2 / ips1:.2f}x |\n"
+    )
+    REPORT.parent.mkdir(parents=True, exist_ok=True)
+    REPORT.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
