@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -63,11 +64,21 @@ def check_solutions(q_sol, valid, poses) -> dict:
             "mean_branches": float(valid.sum(axis=1).mean())}
 
 
+def _fastest_chunk(func, n: int, chunks: int = 5) -> float:
+    """Time per item of ``func(i)`` over ``n`` items: the fastest of ``chunks`` equal runs
+    (the machine is shared; the minimum is the least disturbed estimate)."""
+    size = max(1, n // chunks)
+    best = np.inf
+    for c in range(chunks):
+        start = time.perf_counter()
+        for i in range(c * size, (c + 1) * size):
+            func(i)
+        best = min(best, (time.perf_counter() - start) / size)
+    return best
+
+
 def bench_single(p, pitch, roll, n: int) -> float:
-    start = time.perf_counter()
-    for i in range(n):
-        ik_analytic.solve(p[i], pitch[i], roll[i])
-    return (time.perf_counter() - start) / n
+    return _fastest_chunk(lambda i: ik_analytic.solve(p[i], pitch[i], roll[i]), n)
 
 
 def bench_numeric(poses, n: int, seed: int) -> dict:
@@ -97,13 +108,17 @@ def bench_rtb(poses, n: int, seed: int) -> dict | None:
     targets = [np.ascontiguousarray(T) for T in poses[:n]]
     q0 = rng.uniform(model.JOINT_LIMITS[:, 0], model.JOINT_LIMITS[:, 1], size=(n, 5))
     kin = ArmKinematics()
-    ok, t0 = 0, time.perf_counter()
-    sols = []
-    for tgt, qs in zip(targets, q0):
+    ok = 0
+    sols = [None] * n
+
+    def one(i):
         # rtb's tol bounds E = ½ eᵀe (e the pose error), so 1e-20 means |e| ≲ 1.4e-10,
         # the same 1e-9 standard eyehand is held to.
-        sols.append(robot.ik_LM(tgt, q0=qs, tol=1e-20, joint_limits=True, slimit=100))
-    elapsed = (time.perf_counter() - t0) / n
+        sols[i] = robot.ik_LM(targets[i], q0=q0[i], tol=1e-20, joint_limits=True, slimit=100)
+
+    elapsed = _fastest_chunk(one, n)
+    sols = [s for s in sols if s is not None]
+    n = len(sols)
     for sol, T in zip(sols, poses[:n]):
         if sol.success:
             Tq = kin.pose(np.asarray(sol.q))
@@ -126,14 +141,18 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
 
     q_true, poses, p, pitch, roll = make_targets(args.n, args.seed)
-    t0 = time.perf_counter()
-    q_sol, valid, reason = ik_analytic.solve_batch(p, pitch, roll)
-    batch_time = (time.perf_counter() - t0) / args.n
+    batch_time = np.inf
+    for _ in range(3):  # fastest of three full passes
+        t0 = time.perf_counter()
+        q_sol, valid, reason = ik_analytic.solve_batch(p, pitch, roll)
+        batch_time = min(batch_time, (time.perf_counter() - t0) / args.n)
     check = check_solutions(q_sol, valid, poses)
     single = bench_single(p, pitch, roll, min(args.n_single, args.n))
     numeric = bench_numeric(poses, min(args.n_numeric, args.n), args.seed)
     peer = bench_rtb(poses, min(args.n_rtb, args.n), args.seed)
+    load = os.getloadavg()[0]
     report = {"schema_version": 1, "targets": args.n, "seed": args.seed, "tolerance": TOL,
+              "load_average_1min": load,
               "analytic": {**check, "unsolved_reasons": np.bincount(reason, minlength=3).tolist(),
                            "time_per_solve_single_s": single,
                            "time_per_solve_batched_s": batch_time},
@@ -144,7 +163,8 @@ def main(argv=None) -> dict:
     us = 1e6
     lines = ["# IK benchmark (`python bench/arm_ik.py`)", "",
              f"{args.n} random reachable targets (tool poses of random joint vectors within the "
-             f"limits), seed {args.seed}.", "",
+             f"limits), seed {args.seed}. Times are the fastest of 5 equal chunks (batched: of "
+             f"3 passes); 1-minute load average at the end {load:.1f} on {os.cpu_count()} cores.", "",
              "| solver | targets | success | time per solve | ratio to eyehand batched |",
              "|---|---|---|---|---|",
              f"| eyehand closed form, batched | {args.n} | {check['solved_fraction']:.2%} "
