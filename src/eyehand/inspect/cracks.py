@@ -6,7 +6,8 @@ The classical detector looks for thin *dark* structures that are also *elongated
    is than its surroundings, in gray levels; it ignores slow lighting changes;
 2. elongation ``e`` from the Hessian at the scale of strongest valley response
    (σ = 1, 2, 3 px): ``e = (λ1 − |λ2|) / λ1`` is 1 on a line and 0 on a round speckle;
-3. score = logistic((D · e − contrast) / softness), in [0, 1].
+3. score = logistic((D · e − c) / softness), in [0, 1], where the contrast threshold
+   ``c = max(contrast, texture_factor × P95(D))`` rises on strongly textured tiles.
 
 A low-contrast vein fails step 3, a glaze speckle fails step 2, grout is outside the
 rectified tile face. The mask keeps hysteresis-connected regions of the score that are long
@@ -43,6 +44,8 @@ class CrackDetectorParams:
     low: float = 0.25
     min_length_px: float = 14.0
     border_px: int = 3
+    texture_factor: float = 1.8
+    texture_percentile: float = 95.0
 
 
 def _valley_at(gray: np.ndarray, idx: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -89,9 +92,13 @@ def _score_and_darkness(image: np.ndarray, params: CrackDetectorParams):
     g8 = to_gray(image)
     D = darkness(g8, params.closing_radius)  # uint8 morphology is the fast path
     gray = g8.astype(np.float32)
+    # The threshold adapts to the surface: a crack must also stand out from the tile's own
+    # texture (streaks, terrazzo grains), measured as a high percentile of D, which a
+    # crack covering a few percent of the tile does not move.
+    contrast = max(params.contrast, params.texture_factor * float(np.percentile(D, params.texture_percentile)))
     # Elongation is at most 1, so where D is well below the contrast threshold the score
     # is ~0 whatever the shape: analyse the shape only where it can matter.
-    cand = D > params.contrast - 3.0 * params.softness
+    cand = D > contrast - 3.0 * params.softness
     b = params.border_px
     if b > 0:
         cand[:b] = cand[-b:] = False
@@ -109,7 +116,7 @@ def _score_and_darkness(image: np.ndarray, params: CrackDetectorParams):
             take = r > best
             best = np.where(take, r, best)
             elong = np.where(take, e, elong)
-    z = (D.ravel()[idx] * elong - params.contrast) / params.softness
+    z = (D.ravel()[idx] * elong - contrast) / params.softness
     score.ravel()[idx] = 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30)))
     return score, D
 
