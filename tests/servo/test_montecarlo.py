@@ -31,3 +31,5 @@ def test_small_campaign_and_causes():
     bad = run_campaign(starts[:2], GOAL, ServoConfig(margin=300.0))
     assert bad.converged == 0 and bad.failures == {"features left the image": 2}
     assert failure_cause("stopped: reached max-iter 5") == "max-iter"
+    assert failure_cause("stopped: tile not detected in the rendered image (left the view or too small)") \
+        == "tile not detected"

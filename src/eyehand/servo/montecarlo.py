@@ -44,9 +44,10 @@ def random_start(rng, cd_T_o, side: float, camera=None, max_translation: float =
 
 def failure_cause(stop_reason: str) -> str:
     """A short category for a stop reason."""
-    for key, cause in (("left the", "features left the image"), ("behind", "behind the camera"),
-                       ("retreating", "retreat"), ("stalled", "stall"), ("max-iter", "max-iter"),
-                       ("not detected", "not detected")):
+    # "not detected" first: its message also says "left the view"
+    for key, cause in (("not detected", "tile not detected"), ("left the", "features left the image"),
+                       ("behind", "behind the camera"), ("retreating", "retreat"), ("stalled", "stall"),
+                       ("max-iter", "max-iter")):
         if key in stop_reason:
             return cause
     return stop_reason or "unknown"
