@@ -1,4 +1,5 @@
-"""Regenerate the wall photos bundled in src/eyehand/inspect/samples/ (and the README image).
+"""Regenerate the wall photos bundled in src/eyehand/inspect/samples/ and the README image
+docs/images/sample_annotated.jpg (the tilted wall as `inspect run` annotates it).
 
     python tools/make_samples.py
 
@@ -12,6 +13,8 @@ import cv2
 import numpy as np
 
 from eyehand.datasets.synthetic import generate_wall
+from eyehand.inspect import inspect_image
+from eyehand.inspect.report import annotate
 
 OUT = Path(__file__).resolve().parents[1] / "src" / "eyehand" / "inspect" / "samples"
 
@@ -35,6 +38,12 @@ def main():
     cv2.imwrite(str(OUT / "tile_closeup.jpg"), crop, [cv2.IMWRITE_JPEG_QUALITY, 90])
     for p in sorted(OUT.glob("*.jpg")):
         print(p, p.stat().st_size // 1024, "KiB")
+    result = inspect_image(dark.image)
+    readme_image = OUT.parents[3] / "docs" / "images" / "sample_annotated.jpg"
+    readme_image.parent.mkdir(parents=True, exist_ok=True)
+    small = cv2.resize(annotate(dark.image, result), (800, 600), interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(readme_image), small, [cv2.IMWRITE_JPEG_QUALITY, 85])
+    print(readme_image)
 
 
 if __name__ == "__main__":
