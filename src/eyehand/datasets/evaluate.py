@@ -57,8 +57,11 @@ class EvalConfig:
         Operating point on the score map (and on the image score) for the decision,
         confusion matrix and gallery.
     image_score_quantile : float
-        The image score is this quantile of the score map (1.0 = the maximum); a high
-        quantile ignores a few isolated hot pixels.
+        The image score is this quantile of the score map (1.0 = the maximum).
+    image_score_border : int
+        Pixels along each edge left out of the image score: crops of tiles have bright or
+        dark rims that are not defects (chosen on the magnetic_tile dev split, where it
+        raised the learned detector's AUROC from 0.58 to 0.70).
     thresholds : tuple of float
         Sweep grid for ODS/OIS/AP.
     """
@@ -66,7 +69,8 @@ class EvalConfig:
     detector: str = "classical"
     tolerance: float = 2.0
     threshold: float = 0.5
-    image_score_quantile: float = 0.999
+    image_score_quantile: float = 1.0
+    image_score_border: int = 10
     thresholds: tuple[float, ...] = tuple(DEFAULT_THRESHOLDS.tolist())
 
     def __post_init__(self) -> None:
@@ -78,6 +82,8 @@ class EvalConfig:
             raise ValueError(f"threshold must be in [0, 1], got {self.threshold}")
         if not 0.0 < self.image_score_quantile <= 1.0:
             raise ValueError("image_score_quantile must be in (0, 1]")
+        if self.image_score_border < 0:
+            raise ValueError("image_score_border must be >= 0")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -128,8 +134,15 @@ class ImageResult:
         return cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d})
 
 
-def image_score(score: np.ndarray, quantile: float) -> float:
-    """One number per image for the "replace this tile?" decision."""
+def image_score(score: np.ndarray, quantile: float = 1.0, border: int = 0) -> float:
+    """One number per image for the "replace this tile?" decision.
+
+    The ``quantile`` of the score map without ``border`` pixels along each edge (the whole
+    map when the image is too small to have an inside).
+    """
+    h, w = score.shape
+    if border and h > 2 * border and w > 2 * border:
+        score = score[border:h - border, border:w - border]
     if quantile >= 1.0:
         return float(score.max())
     return float(np.quantile(score, quantile))
@@ -176,7 +189,8 @@ def evaluate_image(sample: Sample, config: EvalConfig,
     return ImageResult(
         stem=sample.stem, label=sample.label, config_key=key,
         height=int(mask.shape[0]), width=int(mask.shape[1]), has_defect=bool(mask.any()),
-        image_score=image_score(score, config.image_score_quantile), seconds=seconds,
+        image_score=image_score(score, config.image_score_quantile,
+                                config.image_score_border), seconds=seconds,
         iou=inter / union if union else 1.0,
         dice=2 * inter / (union + inter) if union else 1.0,
         sweep=sweep.to_dict(),

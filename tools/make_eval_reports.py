@@ -1,0 +1,97 @@
+"""Regenerate reports/eval/: both detectors on the held-out split of each shared dataset.
+
+    python tools/make_eval_reports.py [--datasets ../shared/datasets] [--workers 2]
+
+For every dataset and detector this runs ``inspect eval DATASET --split test --no-gallery``
+into ``runs/eval/<dataset>-<detector>`` and copies summary.json, index.html and the plots
+(no dataset pixels) to ``reports/eval/<dataset>/<detector>/``, then writes the headline
+table ``reports/eval/README.md``. Results in runs/ are resumed, so a rerun after a code
+change needs ``rm -r runs/eval`` first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+DATASETS = ("crackforest", "masonry_dais", "magnetic_tile")
+DETECTORS = ("classical", "learned")
+COPY = ("summary.json", "index.html", "pr_curve.png", "f1_threshold.png", "confusion.png")
+# Classical floors and targets from ../shared/datasets/README.md and issue 3.
+ROWS = (
+    ("crackforest", "ODS F1", 0.55, 0.70),
+    ("masonry_dais", "ODS F1", 0.46, 0.60),
+    ("magnetic_tile, Crack class", "ODS F1", 0.42, 0.55),
+    ("magnetic_tile, any defect vs Free", "image AUROC", 0.5, 0.90),
+)
+
+
+def headline(summaries: dict) -> list[float | None]:
+    def crack(s):
+        return s["per_class"]["Crack"]["ods_f1"]
+    return [summaries["crackforest"]["pixel"]["ods_f1"],
+            summaries["masonry_dais"]["pixel"]["ods_f1"],
+            crack(summaries["magnetic_tile"]),
+            summaries["magnetic_tile"]["image"]["auroc"]]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--datasets", type=Path, default=Path("../shared/datasets"))
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    reports = Path("reports/eval")
+    results: dict[str, dict] = {}
+    for detector in DETECTORS:
+        results[detector] = {}
+        for name in DATASETS:
+            out = Path("runs/eval") / f"{name}-{detector}"
+            subprocess.run([sys.executable, "-m", "eyehand.inspect", "eval",
+                            str(args.datasets / name), "--split", "test", "--detector",
+                            detector, "--out", str(out), "--workers", str(args.workers),
+                            "--no-gallery"], check=True)
+            dest = reports / name / detector
+            dest.mkdir(parents=True, exist_ok=True)
+            for f in COPY:
+                if (out / f).is_file():
+                    shutil.copy2(out / f, dest / f)
+            results[detector][name] = json.loads((out / "summary.json").read_text())
+    classical, learned = headline(results["classical"]), headline(results["learned"])
+    lines = [
+        "# Evaluation on the shared crack datasets (held-out test split)",
+        "",
+        "Regenerate with `python tools/make_eval_reports.py` (from the repository root, with",
+        "../shared/datasets present). Test split: stems whose SHA-1 first byte is divisible",
+        "by 3 (docs/splits.md); the learned detector was trained on the other stems only.",
+        "Pixel F1 at a 2-px tolerance both ways, counts pooled over the split; ODS = best",
+        "single threshold. Image AUROC: image score = maximum of the score map 10 px inside the edges.",
+        "",
+        "| set | metric | classical floor (README) | eyehand classical | eyehand learned | target |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (label, metric, floor, target), c, l in zip(ROWS, classical, learned):
+        lines.append(f"| {label} | {metric} | {floor:.2f} | {c:.3f} | {l:.3f} | ≥ {target:.2f} |")
+    lines += ["", "| set | detector | test images | ODS F1 | OIS F1 | AP | ms/image |",
+              "|---|---|---|---|---|---|---|"]
+    for detector in DETECTORS:
+        for name in DATASETS:
+            s = results[detector][name]
+            px = s["pixel"]
+            lines.append(f"| [{name}]({name}/{detector}/index.html) | {detector} | "
+                         f"{s['n_evaluated']} | {px['ods_f1']:.3f} | {px['ois_f1']:.3f} | "
+                         f"{px['ap']:.3f} | "
+                         f"{1000 * s['timing']['detector_seconds_per_image']:.1f} |")
+    lines += ["", "Per-class tables, PR curves, F1 against threshold and the confusion matrix",
+              "are in each `index.html`; the worst-case overlay gallery is left out here",
+              "because it would copy dataset images (run `inspect eval` to get it).", ""]
+    (reports / "README.md").write_text("\n".join(lines), encoding="utf-8")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
