@@ -96,11 +96,17 @@ def tracking(out: Path, plants) -> str:
              ("smc", "disturbance", spec, {}), ("smc+dob", "disturbance", spec, {}),
              ("smc", "disturbance, sign law (φ = 0)", spec, {"boundary": 0.0}),
              ("smc+dob", "disturbance, sign law (φ = 0)", spec, {"boundary": 0.0})]
+    coarse = BenchmarkSpec(encoder_ticks=model.TICKS_PER_REV)
+    cases += [("ctc+dob", "disturbance, 4096-tick encoder, DOB 50 rad/s", coarse, {"cutoff": 50.0}),
+              ("smc+dob", "disturbance, 4096-tick encoder, DOB 50 rad/s", coarse, {"cutoff": 50.0})]
     for ctrl, case, sp, kw in cases:
         r = run_tracking(ctrl, spec=sp, **kw).result
         results.append({**r.to_dict(), "case": case})
         lines.append(f"| {ctrl} | {case} | {r.rms_deg:.4g} | {r.tool_rms_mm:.4g} | "
                      f"{max(r.peak_torque_nm):.2f} |")
+    lines += ["", "With the STS3215's 4096-tick encoder (one tick = 0.088°) and velocity from "
+              "filtered differences (200 rad/s), the observer must be slowed and the error is about "
+              "one tick: the sub-0.01° rows need ideal sensing."]
     return _write(out, "tracking", {"results": results}, lines)
 
 

@@ -108,3 +108,14 @@ def test_benchmark_best_controller_meets_the_target(tracking_table):
     for r in tracking_table.values():
         assert r.torque_limit_respected
         assert len(r.rms_deg_per_joint) == 5
+
+
+def test_encoder_quantisation_limits_tracking_to_about_a_tick():
+    from eyehand.robot.tracking import BenchmarkSpec
+
+    spec = BenchmarkSpec(encoder_ticks=4096, duration=3.0, window=(1.0, 3.0))
+    r = run_tracking("ctc+dob", spec=spec, cutoff=50.0).result
+    tick_deg = 360 / 4096
+    # the controller cannot see below one tick, so it cannot do much better than that, and
+    # the observer still removes most of the payload error (CTC alone: several degrees)
+    assert 0.1 * tick_deg < r.rms_deg < 3 * tick_deg

@@ -50,6 +50,10 @@ class BenchmarkSpec:
     step_time: float = 2.0
     sine_force_n: float = 0.5
     sine_force_hz: float = 1.0
+    #: Encoder resolution the controller sees (ticks/rev), None for exact measurements; with
+    #: it, velocity is the first-order filtered difference of the quantised positions.
+    encoder_ticks: int | None = None
+    velocity_filter: float = 200.0
 
     def reference(self, t: np.ndarray):
         """``(q_d, q̇_d, q̈_d)`` each ``(len(t), 5)``."""
@@ -155,14 +159,33 @@ def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "ben
     sim.reset(q_d[0], np.zeros(5))
     q_log, tau_log = np.zeros_like(q_d), np.zeros_like(q_d)
     q, v = sim.q.copy(), sim.v.copy()
+    sensor = _Encoder(spec, q) if spec.encoder_ticks else None
     for k, tk in enumerate(t):
-        tau = ctrl(tk, q, v, q_d[k], v_d[k], a_d[k])
+        q_meas, v_meas = sensor(q) if sensor else (q, v)
+        tau = ctrl(tk, q_meas, v_meas, q_d[k], v_d[k], a_d[k])
         q_log[k], tau_log[k] = q, tau
         q, v = sim.step(tau, spec.dt)
     if hasattr(sim, "close"):
         sim.close()
     return TrackingRun(t, q_log, q_d, tau_log,
                        _score(ctrl.name, plant, scenario, spec, t, q_log, q_d, tau_log))
+
+
+class _Encoder:
+    """Quantised joint positions and a filtered finite-difference velocity."""
+
+    def __init__(self, spec: BenchmarkSpec, q0: np.ndarray):
+        self.res = 2 * np.pi / spec.encoder_ticks
+        self.dt = spec.dt
+        self.alpha = spec.velocity_filter * spec.dt / (1 + spec.velocity_filter * spec.dt)
+        self.prev = np.round(q0 / self.res) * self.res
+        self.v = np.zeros_like(q0)
+
+    def __call__(self, q: np.ndarray):
+        qm = np.round(q / self.res) * self.res
+        self.v = self.v + self.alpha * ((qm - self.prev) / self.dt - self.v)
+        self.prev = qm
+        return qm, self.v.copy()
 
 
 def _score(name, plant, scenario, spec, t, q, q_d, tau) -> TrackingResult:
@@ -179,4 +202,5 @@ def _score(name, plant, scenario, spec, t, q, q_d, tau) -> TrackingResult:
         float(np.sqrt(np.mean(err**2))), float(np.abs(err).max()),
         float(np.sqrt(np.mean(tool_err**2))), float(tool_err.max()),
         tuple(float(x) for x in peak), bool(np.all(peak <= arm.TORQUE_LIMITS + 1e-12)),
-        spec.window, {"tool_error_sample_period_s": 10 * spec.dt})
+        spec.window, {"tool_error_sample_period_s": 10 * spec.dt,
+                      "encoder_ticks": spec.encoder_ticks})
