@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import cv2
@@ -27,14 +28,15 @@ def surface(seed: int = 0) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
 
 
-def median_ms(fn, image, repeats: int) -> float:
+def time_ms(fn, image, repeats: int) -> tuple[float, float]:
+    """(median, minimum) ms; on a shared machine the minimum is the uncontended cost."""
     fn(image)                                   # warm-up (net loading, caches)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn(image)
         times.append(time.perf_counter() - t0)
-    return 1000 * float(np.median(times))
+    return 1000 * float(np.median(times)), 1000 * float(np.min(times))
 
 
 def main() -> None:
@@ -55,11 +57,14 @@ def main() -> None:
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     # Sigmas 1-3 px cover the 2-6 px crack widths of the shared sets.
     runs["skimage frangi (peer)"] = lambda im: frangi(gray, sigmas=(1, 2, 3), black_ridges=True)
-    results = {name: median_ms(fn, image, args.repeats) for name, fn in runs.items()}
-    peer = results["skimage frangi (peer)"]
-    for name, ms in results.items():
-        print(f"{name:28s} {ms:8.1f} ms/image   ratio to frangi {ms / peer:5.2f}")
-    print(json.dumps({"ms_per_512x512": results, "opencv_threads": cv2.getNumThreads()}))
+    results = {name: time_ms(fn, image, args.repeats) for name, fn in runs.items()}
+    peer = results["skimage frangi (peer)"][0]
+    for name, (med, low) in results.items():
+        print(f"{name:28s} median {med:8.1f} ms  min {low:8.1f} ms   "
+              f"median ratio to frangi {med / peer:5.2f}")
+    print(json.dumps({"ms_per_512x512_median_min": results,
+                      "opencv_threads": cv2.getNumThreads(),
+                      "load_average": os.getloadavg()}))
 
 
 if __name__ == "__main__":

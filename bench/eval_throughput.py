@@ -7,7 +7,9 @@ Each configuration runs ``python -m eyehand.inspect eval`` in a fresh output fol
 resumption) and reads images/second from its summary.json (wall time of the evaluation
 loop, process start-up and cluster start-up included for Dask). Peers side by side:
 ``--workers 1`` (in-process), ``--workers 2`` (process pool), ``--engine dask --workers 2``
-(a dask.distributed LocalCluster).
+(a dask.distributed LocalCluster started by the command, start-up included) and
+``--engine dask --scheduler ADDRESS`` (a LocalCluster of 2 single-threaded workers started
+beforehand, so its start-up is excluded).
 """
 
 from __future__ import annotations
@@ -33,9 +35,14 @@ def main() -> None:
     parser.add_argument("--detector", default="learned")
     parser.add_argument("--split", default="all")
     args = parser.parse_args()
+    from distributed import LocalCluster
+
     rows = {}
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None)
+    configs = {**CONFIGS, "dask --scheduler (running cluster, 2 workers)":
+               ["--engine", "dask", "--scheduler", cluster.scheduler_address]}
     with tempfile.TemporaryDirectory() as tmp:
-        for i, (name, extra) in enumerate(CONFIGS.items()):
+        for i, (name, extra) in enumerate(configs.items()):
             out = Path(tmp) / str(i)
             cmd = [sys.executable, "-m", "eyehand.inspect", "eval", str(args.dataset),
                    "--detector", args.detector, "--split", args.split, "--out", str(out),
@@ -50,9 +57,10 @@ def main() -> None:
                           "process_wall_s": total,
                           "detector_ms_per_image": 1000 * t["detector_seconds_per_image"],
                           "ods_f1": summary["pixel"]["ods_f1"]}
+    cluster.close()
     base = rows["local --workers 1"]["images_per_second"]
     for name, r in rows.items():
-        print(f"{name:34s} {r['images_per_second']:7.1f} img/s  speedup "
+        print(f"{name:46s} {r['images_per_second']:7.1f} img/s  speedup "
               f"{r['images_per_second'] / base:4.2f}  (eval {r['eval_wall_s']:.1f} s, "
               f"process {r['process_wall_s']:.1f} s, ODS F1 {r['ods_f1']:.4f})")
     print(json.dumps(rows))
