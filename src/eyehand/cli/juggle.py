@@ -91,9 +91,12 @@ def _sim(args) -> int:
         return _usage(f"--duration must be positive, got {args.duration}")
     try:
         wind = WindConfig(args.wind, speed=args.wind_speed)
+        learn = {"gamma": 0.5, "learn_gate": 0.3, "learn_lateral": True} if args.biased_model else {}
+        if args.gamma is not None:
+            learn["gamma"] = args.gamma
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
                         model_cd_scale=1.1 if args.biased_model else 1.0,
-                        use_wind_estimate=not args.biased_model)
+                        use_wind_estimate=not args.biased_model, **learn)
     except ValueError as e:
         return _usage(str(e))
 
@@ -119,10 +122,53 @@ def _sim(args) -> int:
     return _emit(args, out, text)
 
 
+def _report(args) -> int:
+    from eyehand.juggle.config import JugglerConfig
+    from eyehand.juggle.identify import identify
+    from eyehand.juggle.report import (flight_comparison, flight_markdown, identification_markdown,
+                                       learning_curve, sim_plots, sim_summary, tracker_accuracy)
+    from eyehand.juggle.sim import JuggleSim, SimConfig
+    from eyehand.juggle.spec import spec_table
+    from eyehand.juggle.wind import WindConfig
+
+    if args.seeds < 0 or args.duration <= 0:
+        return _usage("--seeds must be >= 0 and --duration positive")
+    out = Path(args.out)
+    (out / "sim").mkdir(parents=True, exist_ok=True)
+
+    def write(name, payload, md):
+        (out / f"{name}.json").write_text(json.dumps(payload, indent=2, default=float))
+        (out / f"{name}.md").write_text(md + "\n")
+        print(f"wrote {out / name}.md", file=sys.stderr)
+
+    ident = identify(JugglerConfig())
+    write("identification", ident.to_dict(), "# Identification on the simulated plant\n\n" + identification_markdown(ident))
+    table = spec_table(ident=ident)
+    write("spec_table", table.to_dict(), "# Spec table (nonlinear plant)\n\n" + table.markdown())
+    fc = flight_comparison()
+    write("flight", fc, "# Ball flight: integrators against the closed form\n\n" + flight_markdown(fc))
+    tr = tracker_accuracy()
+    write("tracker_accuracy", tr, "# Tracker accuracy at 8 px blur\n\n```\n" + json.dumps(tr, indent=1) + "\n```")
+    results = []
+    for seed in range(args.seeds):
+        cfg = SimConfig(duration=args.duration, wind=WindConfig("gusty", speed=0.5))
+        res = JuggleSim(cfg, seed=seed, ident=ident).run()
+        sim_plots(res, out / "sim" / f"gusty_seed{seed}.png")
+        d = res.to_dict()
+        d["learning"] = learning_curve(res)
+        (out / "sim" / f"gusty_{args.duration:g}s_seed{seed}.json").write_text(json.dumps(d, default=float))
+        results.append(res)
+        print(f"seed {seed}: {res.catches} catches, {res.drops} drops", file=sys.stderr)
+    if results:
+        summ = sim_summary(results)
+        write("sim_summary", summ, "# Two-ball juggling, gusty 0.5 m/s\n\n```\n" + json.dumps(summ, indent=1) + "\n```")
+    return 0
+
+
 def register(subparsers) -> None:
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
-    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim}")
+    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,report}")
 
     def cmd(name, func, help_):
         p = sub.add_parser(name, help=help_)
@@ -150,5 +196,11 @@ def register(subparsers) -> None:
     p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--biased-model", action="store_true",
-                   help="planner and filter use C_d +10 %% and ignore the wind estimate (learning test)")
+                   help="planner and filter use C_d +10 %% and ignore the wind estimate; run-to-run "
+                        "learning on (γ 0.5) — the learning test")
+    p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")
+    p = cmd("report", _report, "regenerate reports/juggle (identification, spec table, flight, tracker, sims)")
+    p.add_argument("--out", default="reports/juggle")
+    p.add_argument("--seeds", type=int, default=10, help="gusty-wind simulation seeds (0 to skip)")
+    p.add_argument("--duration", type=float, default=600.0, help="seconds per simulation")

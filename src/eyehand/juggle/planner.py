@@ -125,8 +125,8 @@ class RunToRun:
     """Per-cup launch offset learned from observed landing errors (u_{j+1} = u_j − γ Ĵ⁻¹ e_j)."""
 
     def __init__(self, gamma: float = 0.7, max_step=(0.02, 0.5, 0.05)):
-        if not 0 < gamma <= 1:
-            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        if not 0 <= gamma <= 1:
+            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
         self.gamma = float(gamma)
         self.max_step = np.asarray(max_step, float)
         self.offset = {"A": np.zeros(3), "B": np.zeros(3)}

@@ -49,7 +49,7 @@ class SimConfig:
     flight_time: float = 0.86
     catch_tilt_deg: float = -12.0
     cup_cant_deg: float = 8.0
-    separation_deg: float = 6.0
+    separation_deg: float = 7.5
     exposure: float = 0.008
     latency: float = 0.020
     pixel_noise: float = 2.0
@@ -57,8 +57,9 @@ class SimConfig:
     target_restitution: float = 0.10
     model_cd_scale: float = 1.0
     use_wind_estimate: bool = True
-    gamma: float = 0.5
-    learn_gate: float = 0.08
+    gamma: float = 0.0
+    learn_gate: float = 0.05
+    learn_lateral: bool = False
     horizon: float = 0.3
     throw_accel: float = 340.0
     release_decel: float = 500.0
@@ -287,7 +288,7 @@ class JuggleSim:
         # the pan swings a ball sitting in a cup sideways: a 30° cone holds it against up to
         # g·tan 60° = 17 m/s² at the cup, i.e. 56 rad/s² of pan at 0.3 m
         ref_tilt, ref_pan = _Reference(tilt0, wn=50.0, a_max=400.0), _Reference(0.0, a_max=45.0, v_max=3.0)
-        pan_swing = _TimeOptimal(ref_pan, 50.0, 3.0)
+        pan_swing = _TimeOptimal(ref_pan, 25.0, 3.0)
         tilt_settle = _TimeOptimal(ref_tilt, 15.0, 1.0)
         world = self.world
         world.set_arm(0.0, 0.0, tilt0, 0.0)
@@ -424,7 +425,7 @@ class JuggleSim:
                 if throw is None:
                     ref_tilt.step(max(-0.52, min(0.52, target[1])))
                 if target[0] is not None:
-                    ref_pan.step(max(-0.17, min(0.17, target[0])))
+                    ref_pan.step(max(-self.cfg.pan.travel, min(self.cfg.pan.travel, target[0])))
             # ---------------------------------------------------------------- plant + physics
             tilt.step(ref_tilt.th, ref_tilt.w, ref_tilt.a)
             pan.step(ref_pan.th, ref_pan.w, ref_pan.a)
@@ -512,7 +513,10 @@ class JuggleSim:
                         pending_feeds.append((f.ball, catcher_n, t_start + nxt * h + T, nxt))
                     if f.origin == "throw" and f.observed_error is not None \
                             and max(abs(f.observed_error[0]), abs(f.observed_error[1])) < sim.learn_gate:
-                        self.r2r.update(f.thrower, f.J, np.asarray(f.observed_error))
+                        e = np.asarray(f.observed_error, float)
+                        if not sim.learn_lateral:
+                            e[1] = 0.0  # lateral misses are gust/roll noise the cup's pan absorbs
+                        self.r2r.update(f.thrower, f.J, e)
                     active.remove(f)
             if progress is not None and step % 10000 == 0:
                 progress(t, catches, drops)
