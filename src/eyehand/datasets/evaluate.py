@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -207,7 +208,9 @@ def _iter_local(samples, config, workers, score_fn) -> Iterator[ImageResult]:
         for sample in samples:
             yield evaluate_image(sample, config, score_fn)
         return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool_:
+    # spawn, not fork: a child forked after OpenCV started its thread pool can deadlock.
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, mp_context=ctx) as pool_:
         futures = [pool_.submit(evaluate_image, s, config, score_fn) for s in samples]
         for future in as_completed(futures):
             yield future.result()

@@ -9,6 +9,7 @@ they finish) after writing its annotated image and mask, using a process pool wh
 from __future__ import annotations
 
 import glob
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -91,7 +92,9 @@ def run_batch(paths: list[str], config: InspectConfig, out_dir: Path, stems: dic
         for p in paths:
             yield process_one(p, config, str(out_dir), stems[p])
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # spawn, not fork: a child forked after OpenCV started its thread pool can deadlock.
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futures = {pool.submit(process_one, p, config, str(out_dir), stems[p]): p for p in paths}
         for fut in as_completed(futures):
             p = futures[fut]
