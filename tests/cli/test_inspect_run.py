@@ -146,3 +146,18 @@ def test_bad_inputs_each_reported_and_good_ones_processed(open_tmp, good_wall, c
         # exactly one stderr line names the file and the reason
         hits = [l for l in err_lines if name in l]
         assert len(hits) == 1 and reason in hits[0].lower(), (name, hits)
+
+
+def test_two_workers_give_the_same_report(tmp_path, good_wall):
+    path, _ = good_wall
+    d = tmp_path / "in"
+    d.mkdir()
+    for k in range(3):
+        (d / f"w{k}.jpg").write_bytes(path.read_bytes())
+    assert main(["run", str(d), "--out", str(tmp_path), "--name", "one", "--quiet"]) == 0
+    assert main(["run", str(d), "--out", str(tmp_path), "--name", "two", "--workers", "2", "--quiet"]) == 0
+    strip = lambda doc: [{k: v for k, v in e.items() if k != "seconds"} for e in doc["images"]]
+    one = json.loads((tmp_path / "one" / "report.json").read_text())
+    two = json.loads((tmp_path / "two" / "report.json").read_text())
+    assert strip(one) == strip(two)
+    assert sorted(p.name for p in (tmp_path / "two" / "annotated").iterdir()) == ["w0.jpg", "w1.jpg", "w2.jpg"]
