@@ -33,3 +33,18 @@ def test_track_json(capsys):
     assert main(["juggle", "track", "--frames", "4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["frames"] == 4 and "radius_bias_px" in out
+
+
+def test_summarize_pools_runs(tmp_path, capsys):
+    run = {"seed": 3, "config": {"duration": 10.0, "wind": {"kind": "gusty"}}, "catches": 5, "drops": 1,
+           "throws": 6, "feeds": 2, "longest_run": 4, "wall_time_s": 2.0,
+           "prediction_error_m": {"n": 2, "median": 0.01, "p95": 0.02},
+           "prediction_time_error_s": {"n": 2, "median": 0.001, "p95": 0.002},
+           "flights": [{"true_error": [0.01, 0.001]}, {"true_error": [0.03, 0.003]}, {"true_error": None}]}
+    (tmp_path / "a.json").write_text(json.dumps(run))
+    assert main(["juggle", "summarize", str(tmp_path / "a.json"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pooled_prediction_error_m"] == {"n": 2, "median": 0.02, "p95": pytest.approx(0.029)}
+    (tmp_path / "bad.json").write_text("{}")
+    assert main(["juggle", "summarize", str(tmp_path / "bad.json")]) == 2
+    assert "bad.json" in capsys.readouterr().err

@@ -165,10 +165,23 @@ def _report(args) -> int:
     return 0
 
 
+def _summarize(args) -> int:
+    from eyehand.juggle.summary import summarize_runs
+
+    try:
+        summary, md = summarize_runs(args.files)
+    except ValueError as e:
+        return _usage(str(e))
+    if args.out:
+        Path(args.out).write_text("# Juggling simulations\n\n" + md + "\n")
+        Path(args.out).with_suffix(".json").write_text(json.dumps(summary, indent=2))
+    return _emit(args, summary, md)
+
+
 def register(subparsers) -> None:
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
-    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,report}")
+    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,summarize,report}")
 
     def cmd(name, func, help_):
         p = sub.add_parser(name, help=help_)
@@ -200,6 +213,9 @@ def register(subparsers) -> None:
                         "learning on (γ 0.5) — the learning test")
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")
+    p = cmd("summarize", _summarize, "pool 'sim --json' result files into one table")
+    p.add_argument("files", nargs="+")
+    p.add_argument("--out", help="write markdown here (and .json beside it)")
     p = cmd("report", _report, "regenerate reports/juggle (identification, spec table, flight, tracker, sims)")
     p.add_argument("--out", default="reports/juggle")
     p.add_argument("--seeds", type=int, default=10, help="gusty-wind simulation seeds (0 to skip)")

@@ -1,0 +1,48 @@
+"""Pool the JSON outputs of ``eyehand juggle sim --json`` runs into one summary."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def summarize_runs(paths) -> tuple[dict, str]:
+    """Summary dict and markdown table of several ``sim --json`` result files."""
+    runs = []
+    for p in sorted(Path(x) for x in paths):
+        try:
+            d = json.loads(Path(p).read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise ValueError(f"{p}: not a juggle sim JSON result ({e})") from None
+        if "catches" not in d:
+            raise ValueError(f"{p}: not a juggle sim JSON result (no 'catches')")
+        runs.append((p.name, d))
+    pe = [f["true_error"][0] for _, d in runs for f in d.get("flights", []) if f.get("true_error")]
+    te = [f["true_error"][1] for _, d in runs for f in d.get("flights", []) if f.get("true_error")]
+
+    def st(x):
+        x = np.asarray(x, float)
+        return ({"n": int(len(x)), "median": float(np.median(x)), "p95": float(np.percentile(x, 95))}
+                if len(x) else {"n": 0})
+    summary = {"schema_version": 1, "runs": [
+        {"file": n, "seed": d["seed"], "duration": d["config"]["duration"], "wind": d["config"]["wind"]["kind"],
+         "catches": d["catches"], "drops": d["drops"], "throws": d["throws"], "feeds": d["feeds"],
+         "longest_run": d["longest_run"], "wall_time_s": d["wall_time_s"],
+         "prediction_error_m": d["prediction_error_m"], "prediction_time_error_s": d["prediction_time_error_s"]}
+        for n, d in runs], "pooled_prediction_error_m": st(pe), "pooled_prediction_time_error_s": st(te)}
+    lines = ["| run | seed | sim s | wind | catches | drops | longest run | throws | pred. err median / p95 (mm) | time err median / p95 (ms) | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary["runs"]:
+        p, t = r["prediction_error_m"], r["prediction_time_error_s"]
+        pm = f"{1000 * p['median']:.1f} / {1000 * p['p95']:.1f}" if p.get("n") else "–"
+        tm = f"{1000 * t['median']:.1f} / {1000 * t['p95']:.1f}" if t.get("n") else "–"
+        lines.append(f"| {r['file']} | {r['seed']} | {r['duration']:g} | {r['wind']} | {r['catches']} | {r['drops']} | "
+                     f"{r['longest_run']} | {r['throws']} | {pm} | {tm} | {r['wall_time_s']:.0f} |")
+    P, T = summary["pooled_prediction_error_m"], summary["pooled_prediction_time_error_s"]
+    if P.get("n"):
+        lines += ["", f"Pooled catch-point prediction at the 300 ms horizon over {P['n']} scored flights: "
+                  f"position error median {1000 * P['median']:.1f} mm, p95 {1000 * P['p95']:.1f} mm; "
+                  f"time error median {1000 * T['median']:.1f} ms, p95 {1000 * T['p95']:.1f} ms."]
+    return summary, "\n".join(lines)
