@@ -23,7 +23,11 @@ import numpy as np
 from eyehand.loops.servo_arm import (
     ArmServoConfig, goal_features, pregrasp_joints, random_start_postures, servo_arm_to_tile,
 )
+from eyehand.loops.eye_to_hand import BASE_T_FIXED_CAMERA, render_marker, servo_eye_to_hand
 from eyehand.loops.wall import TiledWall, wrist_camera
+from eyehand.robot import model
+from eyehand.robot.kinematics import ArmKinematics
+from eyehand.vision.corners import detect_quad_corners
 
 OUT = Path(__file__).resolve().parent.parent / "reports" / "servo"
 
@@ -93,6 +97,22 @@ def main() -> None:
                         "iterations": r.iterations, "stop_reason": r.stop_reason}
         unreachable[f"{tile[0]},{tile[1]}"] = row
     report["unreachable"] = unreachable
+    # Eye-to-hand: the fixed camera and the gripper marker, same random spread of postures.
+    q_goal, _ = pregrasp_joints(wall, cfg)
+    rng = np.random.default_rng(args.seed)
+    e2h, redrawn, kin, cam = [], 0, ArmKinematics(), wrist_camera()
+    while len(e2h) < args.starts:
+        q0 = model.clamp_joints(q_goal + rng.uniform(-1, 1, 5) * [0.25, 0.2, 0.2, 0.25, 0.35])
+        if detect_quad_corners(render_marker(cam, BASE_T_FIXED_CAMERA, kin.pose(q0))) is None:
+            redrawn += 1  # as for the wrist camera: start with the marker in view
+            continue
+        with backend("kinematic", q0) as arm:
+            e2h.append(servo_eye_to_hand(arm, wall))
+    ok = [r.converged and r.position_error <= 2e-3 and r.rotation_error <= math.radians(1) for r in e2h]
+    report["eye_to_hand"] = {"within_2mm_1deg": int(sum(ok)), "runs": len(e2h), "redrawn_out_of_view": redrawn,
+                             "position_error_mm_max": 1000 * max(r.position_error for r in e2h),
+                             "rotation_error_deg_max": math.degrees(max(r.rotation_error for r in e2h)),
+                             "failures": [r.stop_reason for r, good in zip(e2h, ok) if not good]}
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "arm.json").write_text(json.dumps(report, indent=1))
     lines = [
@@ -136,7 +156,19 @@ def main() -> None:
             rms = f"{r['rms_px']:.1f}" if r["rms_px"] is not None else "-"
             lines.append(f"| {tile} | {law} | {r['final_error']:.3e} | {rms} | {r['position_error_mm']:.1f} | "
                          f"{r['rotation_error_deg']:.2f} | {r['iterations']} | {r['stop_reason']} |")
-    lines.append("")
+    e = report["eye_to_hand"]
+    lines += [
+        "",
+        "## Eye-to-hand: a fixed camera on the arm's right steering the gripper's 4 cm marker",
+        "",
+        f"{e['runs']} random start postures with the marker in view (same spread; "
+        f"{e['redrawn_out_of_view']} redrawn), kinematic backend, the one-stage law on",
+        "ṡ = −L c_V_b b_J q̇: "
+        f"{e['within_2mm_1deg']}/{e['runs']} end within 2 mm and 1° of the pre-grasp tool pose (max "
+        f"{e['position_error_mm_max']:.3f} mm, {e['rotation_error_deg_max']:.3f}°)"
+        + (f"; failures: {e['failures']}" if e["failures"] else "") + ".",
+        "",
+    ]
     (OUT / "arm.md").write_text("\n".join(lines))
     print("\n".join(lines))
 
