@@ -103,7 +103,13 @@ def register(subparsers) -> None:
         "wall (0.42 m ahead of the base), the chosen tile's corners detected in it, the one-stage joint "
         "law, stop at the grasp pre-pose (tool 8 cm from the tile, approach normal to the wall).",
     )
-    arm.add_argument("--backend", choices=("kinematic", "pybullet"), default="kinematic")
+    arm.add_argument("--backend", choices=("kinematic", "pybullet", "firmata", "feetech"), default="kinematic",
+                     help="simulated arm, or real (or simulated) servos on a serial port")
+    arm.add_argument("--port", help="serial port of the firmata/feetech backend (see `eyehand arm ports`)")
+    arm.add_argument("--calibration", default=None,
+                     help="calibration TOML of the serial backend (default: the shipped one)")
+    arm.add_argument("--timeout", type=_positive(float), default=1.0,
+                     help="seconds to wait for a serial reply before stopping the move (default 1)")
     arm.add_argument("--tile", type=_tile, default=(4, 5), metavar="ROW,COL",
                      help="tile of the 9x11 wall (default 4,5: straight ahead of the base)")
     arm.add_argument("--law", choices=("one_stage", "two_stage"), default="one_stage",
@@ -161,11 +167,27 @@ def _tile(text: str):
     return row, col
 
 
-def _make_backend(name: str, q0):
+def _make_backend(args, q0):
+    """The arm backend, not yet connected; serial backends are moved to q0 after connecting."""
+    name = args.backend
     if name == "kinematic":
         from eyehand.robot.backends.kinematic import KinematicArm
 
         return KinematicArm(q0=q0)
+    if name in ("firmata", "feetech"):
+        from eyehand.robot.backends.calibration import load_calibration
+
+        if not args.port:
+            raise RuntimeError(f"--port is required with --backend {name} (see `eyehand arm ports`)")
+        try:
+            cal = load_calibration(name, args.calibration)
+        except (OSError, ValueError) as exc:
+            raise RuntimeError(f"calibration: {exc}") from None
+        if name == "firmata":
+            from eyehand.robot.backends.firmata import FirmataBackend as cls
+        else:
+            from eyehand.robot.backends.feetech.backend import FeetechBackend as cls
+        return cls(args.port, cal, timeout=args.timeout)
     try:
         from eyehand.robot.backends.pybullet import PyBulletArm
     except ImportError as exc:
@@ -178,6 +200,7 @@ def _run_arm(args) -> int:
 
     from eyehand.loops.servo_arm import ArmServoConfig, goal_features, random_start_postures, servo_arm_to_tile
     from eyehand.loops.wall import TiledWall
+    from eyehand.robot.backends.base import BackendError
 
     try:
         wall = TiledWall()
@@ -189,21 +212,35 @@ def _run_arm(args) -> int:
     except ValueError as exc:
         print(f"eyehand servo arm: {exc}", file=sys.stderr)
         return 2
-    results = []
+    results, commands = [], []
     for q0 in starts:
         try:
-            backend = _make_backend(args.backend, q0)
+            backend = _make_backend(args, q0)
         except RuntimeError as exc:
             print(f"eyehand servo arm: {exc}", file=sys.stderr)
             return 2
-        with backend as arm:
-            results.append(servo_arm_to_tile(arm, wall, config, goal=goal))
-    within = sum(r.converged and r.position_error <= 2e-3 and r.rotation_error <= math.radians(1.0) for r in results)
+        try:
+            with backend as arm:
+                if args.backend in ("firmata", "feetech"):
+                    arm.command_joints(q0, max_speed=1.0)  # slowly to the start posture
+                n0 = len(getattr(arm, "sent_log", []))
+                results.append(servo_arm_to_tile(arm, wall, config, goal=goal))
+                commands.append([list(map(float, q)) for q in getattr(arm, "sent_log", [])[n0:]])
+        except BackendError as exc:
+            print(f"eyehand servo arm: {exc}", file=sys.stderr)
+            return 1
+    # Reaching the pre-pose is what counts: a quantised real arm may stall just short of
+    # the feature tolerance yet sit well inside 2 mm and 1°.
+    within = sum(r.position_error <= 2e-3 and r.rotation_error <= math.radians(1.0) for r in results)
     if args.json:
+        runs = [{**r.to_dict(), "joint_commands": c} for r, c in zip(results, commands)]
         print(json.dumps({"schema_version": 1, "backend": args.backend, "runs": len(results),
-                          "within_2mm_1deg": within, "results": [r.to_dict() for r in results]}))
+                          "within_2mm_1deg": within, "results": runs}))
     else:
         for i, r in enumerate(results):
+            if commands[i]:
+                print(f"start {i}: sent {len(commands[i])} joint commands, first "
+                      f"{[round(v, 4) for v in commands[i][0]]}, last {[round(v, 4) for v in commands[i][-1]]} rad")
             print(f"start {i}: {r.stop_reason} after {r.iterations} iterations; ‖s − s*‖² = {r.final_error:.2e}; "
                   f"camera {1000 * r.position_error:.3f} mm, {math.degrees(r.rotation_error):.3f}° from the pre-pose")
         print(f"{within}/{len(results)} within 2 mm and 1° ({args.backend} backend, {args.law})")
