@@ -48,3 +48,19 @@ def test_summarize_pools_runs(tmp_path, capsys):
     (tmp_path / "bad.json").write_text("{}")
     assert main(["juggle", "summarize", str(tmp_path / "bad.json")]) == 2
     assert "bad.json" in capsys.readouterr().err
+
+
+def test_summarize_compact_keeps_the_scored_errors(tmp_path, capsys):
+    run = {"seed": 0, "config": {"duration": 1.0, "wind": {"kind": "none"}}, "catches": 1, "drops": 0,
+           "throws": 1, "feeds": 0, "longest_run": 1, "wall_time_s": 1.0,
+           "prediction_error_m": {"n": 1, "median": 0.004, "p95": 0.004},
+           "prediction_time_error_s": {"n": 1, "median": 0.001, "p95": 0.001},
+           "flights": [{"true_error": [0.004, 0.001], "outcome": "caught"}]}
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps(run))
+    assert main(["juggle", "summarize", str(f), "--compact", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    d = json.loads(f.read_text())
+    assert "flights" not in d and d["true_errors"] == [[0.004, 0.001]] and d["outcomes"]["caught"] == 1
+    assert main(["juggle", "summarize", str(f), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == first

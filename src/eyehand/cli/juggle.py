@@ -166,12 +166,16 @@ def _report(args) -> int:
 
 
 def _summarize(args) -> int:
-    from eyehand.juggle.summary import summarize_runs
+    from eyehand.juggle.summary import compact, summarize_runs
 
     try:
         summary, md = summarize_runs(args.files)
     except ValueError as e:
         return _usage(str(e))
+    if args.compact:
+        for f in args.files:
+            d = json.loads(Path(f).read_text())
+            Path(f).write_text(json.dumps(compact(d), default=float))
     if args.out:
         Path(args.out).write_text("# Juggling simulations\n\n" + md + "\n")
         Path(args.out).with_suffix(".json").write_text(json.dumps(summary, indent=2))
@@ -216,6 +220,8 @@ def register(subparsers) -> None:
     p = cmd("summarize", _summarize, "pool 'sim --json' result files into one table")
     p.add_argument("files", nargs="+")
     p.add_argument("--out", help="write markdown here (and .json beside it)")
+    p.add_argument("--compact", action="store_true",
+                   help="rewrite the inputs without their per-flight logs (keeps the scored errors)")
     p = cmd("report", _report, "regenerate reports/juggle (identification, spec table, flight, tracker, sims)")
     p.add_argument("--out", default="reports/juggle")
     p.add_argument("--seeds", type=int, default=10, help="gusty-wind simulation seeds (0 to skip)")

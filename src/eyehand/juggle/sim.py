@@ -60,6 +60,7 @@ class SimConfig:
     gamma: float = 0.0
     learn_gate: float = 0.05
     learn_lateral: bool = False
+    learn_diagonal: bool = False
     horizon: float = 0.3
     throw_accel: float = 340.0
     release_decel: float = 500.0
@@ -516,7 +517,14 @@ class JuggleSim:
                         e = np.asarray(f.observed_error, float)
                         if not sim.learn_lateral:
                             e[1] = 0.0  # lateral misses are gust/roll noise the cup's pan absorbs
-                        self.r2r.update(f.thrower, f.J, e)
+                        J = f.J
+                        if sim.learn_diagonal:
+                            # radial miss through the release angle only, lateral through the
+                            # pan only; the flight-time miss is left alone (the cup waits)
+                            J = np.diag([f.J[0, 0], f.J[1, 2], 1.0])[:, [0, 2, 1]]
+                            e = e.copy()
+                            e[2] = 0.0
+                        self.r2r.update(f.thrower, J, e)
                     active.remove(f)
             if progress is not None and step % 10000 == 0:
                 progress(t, catches, drops)

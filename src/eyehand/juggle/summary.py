@@ -8,6 +8,22 @@ from pathlib import Path
 import numpy as np
 
 
+def _true_errors(d: dict) -> list:
+    if "true_errors" in d:
+        return d["true_errors"]
+    return [f["true_error"] for f in d.get("flights", []) if f.get("true_error")]
+
+
+def compact(d: dict) -> dict:
+    """A result without its per-flight log, keeping the scored (position, time) prediction
+    errors so that pooled statistics can still be recomputed."""
+    out = {k: v for k, v in d.items() if k != "flights"}
+    out["true_errors"] = _true_errors(d)
+    out["outcomes"] = {o: sum(f["outcome"] == o for f in d.get("flights", []))
+                       for o in ("caught", "dropped", "empty", "flying")}
+    return out
+
+
 def summarize_runs(paths) -> tuple[dict, str]:
     """Summary dict and markdown table of several ``sim --json`` result files."""
     runs = []
@@ -19,8 +35,9 @@ def summarize_runs(paths) -> tuple[dict, str]:
         if "catches" not in d:
             raise ValueError(f"{p}: not a juggle sim JSON result (no 'catches')")
         runs.append((p.name, d))
-    pe = [f["true_error"][0] for _, d in runs for f in d.get("flights", []) if f.get("true_error")]
-    te = [f["true_error"][1] for _, d in runs for f in d.get("flights", []) if f.get("true_error")]
+    errs = [e for _, d in runs for e in _true_errors(d)]
+    pe = [e[0] for e in errs]
+    te = [e[1] for e in errs]
 
     def st(x):
         x = np.asarray(x, float)
