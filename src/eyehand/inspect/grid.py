@@ -15,6 +15,7 @@ cells shrunk by half the measured grout width.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import cv2
@@ -163,11 +164,11 @@ def _index_family(lines: np.ndarray, normal: np.ndarray, centre: np.ndarray, ext
             pred = last_pos + direction * step
             k = int(np.argmin(np.abs(cand_pos - pred)))
             if abs(cand_pos[k] - pred) < 0.22 * step and k not in found.values():
-                new_step = abs(cand_pos[k] - last_pos) / (1 + 0)
+                new_step = abs(cand_pos[k] - last_pos)
                 found[idx] = k
+                # Let the spacing drift (perspective) by at most ~18 % per line.
                 if prev_step is not None or misses == 0:
-                    ratio = np.clip(new_step / step, 0.85, 1.18)
-                    step = step * ratio
+                    step *= np.clip(new_step / step, 0.85, 1.18)
                 prev_step = new_step
                 last_pos = cand_pos[k]
                 misses = 0
@@ -286,12 +287,9 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     Q = sign * prof
     S = Q.shape[1]
     outer = np.r_[0 : S // 6, S - S // 6 : S]
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: profile off-image
-            tile_level = np.nanmedian(Q[:, outer], axis=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: profile off-image
+        tile_level = np.nanmedian(Q[:, outer], axis=1)
     c0, c1 = S // 3, S - S // 3
     core = Q[:, c0:c1]
     kpk = np.nanargmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0
