@@ -3,13 +3,13 @@
 Training-only tool: needs PyTorch (CPU), which is never a runtime dependency of eyehand.
 Install it with ``pip install torch==2.13.0`` and run from the repository root::
 
-    python tools/train_crack_net.py --datasets ../shared/datasets --minutes 27
+    python tools/train_crack_net.py --datasets ../shared/datasets --minutes 25
 
 Only the **dev** split of each dataset is read (``eyehand.datasets.folder.split_of``); the
 test split is what ``inspect eval --split test`` reports. The network sees one gray channel
 normalised as in :func:`eyehand.inspect.learned.preprocess`, so the same weights serve
 colour and gray images. magnetic_tile is drawn half the time (its small, faint defects
-are the hardest), the other two sets a quarter each; in magnetic_tile a third of the
+are the hardest), the other two sets a quarter each; in magnetic_tile half of the
 draws are defect-free tiles so that the net learns to stay quiet on clean surfaces
 (the image-level decision). The net works at half resolution from its first layer (early
 downsampling keeps a 512x512 image under 50 ms on one core) and its logits are upsampled
@@ -109,14 +109,14 @@ def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generato
     return np.ascontiguousarray(x), np.ascontiguousarray(y)
 
 
-def draw_batch(data, batch: int, size: int, rng: np.random.Generator):
+def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share: float):
     xs, ys = [], []
     for _ in range(batch):
         name = DATASETS[min(2, int(rng.integers(0, len(DATASETS) + 1)))]
         pairs = data[name]
         if name == "magnetic_tile":
             # Magnetic-tile defects are the hardest; it gets a double share of draws.
-            free = rng.random() < 1 / 3
+            free = rng.random() < free_share
             pool = [p for p in pairs if (p[2] == "Free") == free]
             x, y, _ = pool[int(rng.integers(0, len(pool)))]
         else:
@@ -127,9 +127,10 @@ def draw_batch(data, batch: int, size: int, rng: np.random.Generator):
     return torch.from_numpy(np.stack(xs)[:, None]), torch.from_numpy(np.stack(ys)[:, None])
 
 
-def loss_fn(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def loss_fn(logits: torch.Tensor, target: torch.Tensor, pos_weight: float) -> torch.Tensor:
     """BCE (positive pixels up-weighted, cracks are ~3 % of pixels) plus soft Dice."""
-    bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=torch.tensor(4.0))
+    bce = F.binary_cross_entropy_with_logits(logits, target,
+                                             pos_weight=torch.tensor(pos_weight))
     prob = torch.sigmoid(logits)
     inter = (prob * target).sum()
     dice = 1 - (2 * inter + 1) / (prob.sum() + target.sum() + 1)
@@ -152,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--datasets", type=Path, default=Path("../shared/datasets"))
     parser.add_argument("--out", type=Path,
                         default=Path("src/eyehand/inspect/data/crack_net.onnx"))
-    parser.add_argument("--minutes", type=float, default=27.0, help="wall-clock budget")
+    parser.add_argument("--minutes", type=float, default=25.0, help="wall-clock budget")
     parser.add_argument("--max-steps", type=int, default=100000)
     parser.add_argument("--batch", type=int, default=12)
     parser.add_argument("--crop", type=int, default=160)
@@ -161,6 +162,9 @@ def main(argv: list[str] | None = None) -> int:
     # (barrier waits whenever another job holds a core).
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--pos-weight", type=float, default=2.0)
+    parser.add_argument("--free-share", type=float, default=0.5,
+                        help="share of magnetic_tile draws that are defect-free tiles")
     args = parser.parse_args(argv)
 
     torch.manual_seed(args.seed)
@@ -185,8 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         # Cosine decay over the wall-clock budget: the schedule ends with the time.
         for g in opt.param_groups:
             g["lr"] = args.lr * 0.5 * (1 + np.cos(np.pi * min(1.0, elapsed / budget)))
-        x, y = draw_batch(data, args.batch, args.crop, rng)
-        loss = loss_fn(model(x), y)
+        x, y = draw_batch(data, args.batch, args.crop, rng, args.free_share)
+        loss = loss_fn(model(x), y, args.pos_weight)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -199,6 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     meta = {
         "steps": step, "batch": args.batch, "crop": args.crop, "lr": args.lr,
         "threads": args.threads, "seed": args.seed, "params": n_params,
+        "pos_weight": args.pos_weight, "free_share": args.free_share,
         "train_seconds": round(train_s, 1),
         "total_seconds": round(time.perf_counter() - t0, 1),
         "final_loss": running, "onnx_bytes": args.out.stat().st_size,
