@@ -179,15 +179,15 @@ def _index_family(lines: np.ndarray, normal: np.ndarray, centre: np.ndarray, ext
 
 
 def _intersections(i_lines: dict, j_lines: dict):
-    lat, img = [], []
-    for i, li in i_lines.items():
-        for j, lj in j_lines.items():
-            p = np.cross(li, lj)
-            if abs(p[2]) < 1e-12:
-                continue
-            lat.append((i, j))
-            img.append(p[:2] / p[2])
-    return np.array(lat, float), np.array(img, float)
+    """Every crossing of a column line with a row line: lattice (i, j) and image points."""
+    if not i_lines or not j_lines:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    ii, li = np.array(list(i_lines)), np.array(list(i_lines.values()))
+    jj, lj = np.array(list(j_lines)), np.array(list(j_lines.values()))
+    p = np.cross(li[:, None, :], lj[None, :, :]).reshape(-1, 3)
+    lat = np.stack(np.meshgrid(ii, jj, indexing="ij"), axis=-1).reshape(-1, 2).astype(float)
+    ok = np.abs(p[:, 2]) > 1e-12
+    return lat[ok], p[ok, :2] / p[ok, 2:]
 
 
 def _edge_map(small: np.ndarray) -> np.ndarray:
@@ -196,7 +196,7 @@ def _edge_map(small: np.ndarray) -> np.ndarray:
     small = cv2.GaussianBlur(small, (0, 0), 1.0)
     gx = cv2.Sobel(small, cv2.CV_32F, 1, 0)
     gy = cv2.Sobel(small, cv2.CV_32F, 0, 1)
-    high = float(max(40.0, np.percentile(cv2.magnitude(gx, gy), 93)))
+    high = float(max(40.0, np.percentile(cv2.magnitude(gx, gy)[::2, ::2], 93)))
     return canny(small, low=0.4 * high, high=high)
 
 
@@ -287,9 +287,13 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     Q = sign * prof
     S = Q.shape[1]
     outer = np.r_[0 : S // 6, S - S // 6 : S]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: profile off-image
-        tile_level = np.nanmedian(Q[:, outer], axis=1)
+    ends = Q[:, outer]
+    tile_level = np.median(ends, axis=1)
+    partial = np.isnan(tile_level)  # profiles that run off the image: median of the rest
+    if partial.any():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # rows with no pixel at all
+            tile_level[partial] = np.nanmedian(ends[partial], axis=1)
     c0, c1 = S // 3, S - S // 3
     core = Q[:, c0:c1]
     kpk = np.nanargmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0

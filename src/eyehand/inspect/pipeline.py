@@ -20,7 +20,7 @@ from eyehand.inspect.quantify import CrackStats, quantify
 from eyehand.inspect.result import ImageResult, TileResult
 from eyehand.vision.color import to_gray
 from eyehand.vision.io import ImageError, load_image
-from eyehand.vision.metrics import mse, psnr
+from eyehand.vision.metrics import mse
 
 LAYOUTS = ("auto", "wall", "single")
 MIN_IMAGE_SIDE = 16
@@ -190,7 +190,8 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
                             max_width_px=stats.max_width_px * scale)
         if reference is not None:
             c = crop if crop.shape[::-1] == ref_size else cv2.resize(crop, ref_size, interpolation=cv2.INTER_LINEAR)
-            e, p = mse(c, reference), psnr(c, reference, data_range=255)
+            e = mse(c, reference)
+            p = 10.0 * np.log10(255.0**2 / e) if e > 0 else np.inf  # PSNR, R = 255 for 8-bit
         else:
             e, p = None, None
         decision, reasons = _decide(stats, p, config)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 __all__ = ["mse", "psnr"]
@@ -45,6 +46,9 @@ def mse(a, b) -> float:
         Shapes differ (the message gives both) or the arrays are empty.
     """
     a, b = _pair(a, b)
+    if a.dtype == b.dtype == np.uint8:
+        # OpenCV sums squared uint8 differences exactly (in double), without temporaries.
+        return float(cv2.norm(a, b, cv2.NORM_L2SQR)) / a.size
     diff = a.astype(np.float64) - b.astype(np.float64)
     return float(np.mean(diff * diff))
 
