@@ -44,7 +44,6 @@ def test_band_width_length_orientation(width):
 
 
 def test_branches_of_a_y():
-    shape = (200, 200)
     m = _band((100, 20), (100, 100), 3) | _band((100, 100), (40, 170), 3) | _band((100, 100), (160, 170), 3)
     assert quantify(m, 1.0).branch_count == 3
 

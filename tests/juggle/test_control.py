@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
 
-from eyehand.juggle.config import JugglerConfig, default_pan, default_tilt
+from eyehand.juggle.config import JugglerConfig
 from eyehand.juggle.controllers import PID, PIDGains, labview_from_parallel, parallel_from_labview
 from eyehand.juggle.design import (augmented_model, design_lqr, design_pid, design_root_locus,
                                    desired_z_poles, discrete_model, linear_model)

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from eyehand.vision.blobs import Blob, color_blobs, find_blobs, hsv_mask
+from eyehand.vision.blobs import color_blobs, find_blobs, hsv_mask
 
 ORANGE_BGR = (0, 128, 255)  # hue 15 (30 deg / 2) in OpenCV units
 BLUE_BGR = (255, 64, 0)  # hue ~ 112

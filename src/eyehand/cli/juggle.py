@@ -5,7 +5,6 @@ Each command prints a human summary, or with ``--json`` exactly the result's ``t
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys

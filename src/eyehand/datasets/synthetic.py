@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from eyehand.vision.camera import PinholeCamera
-from eyehand.vision.render import render_plane, wall_to_image_homography
+from eyehand.vision.render import render_plane
 
 TEXTURES = ("plain", "speckled", "marble")
 
