@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from importlib import resources
 from pathlib import Path
 
 from eyehand import __version__
+from eyehand.cli._run import run_command
 from eyehand.cli import inspect_eval
 
 EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED = 0, 1, 2, 3
@@ -196,15 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "workers", 1) < 1:
         parser.error("--workers must be at least 1")
-    try:
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("inspect: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # Output piped into a reader that stopped early (`| head`): not an error of ours.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+    return run_command(args, "inspect")
 
 
 if __name__ == "__main__":

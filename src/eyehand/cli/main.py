@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 
 from eyehand import __version__
+from eyehand.cli._run import run_command
 
 GROUPS = ("arm", "servo", "juggle")
 
@@ -32,15 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("eyehand: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # Output piped into a reader that stopped early (`| head`): not an error of ours.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+    return run_command(args, "eyehand")
 
 
 if __name__ == "__main__":
