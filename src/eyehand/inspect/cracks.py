@@ -50,16 +50,14 @@ class CrackDetectorParams:
 
 def _valley_at(gray: np.ndarray, idx: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
     """Largest Hessian eigenvalue (σ²-normalised) and elongation at one scale, at the
-    flat pixel indices ``idx`` only: the Gaussian blur is dense, the second differences
-    and the eigen-analysis are taken at the candidate pixels alone."""
-    g = cv2.copyMakeBorder(cv2.GaussianBlur(gray, (0, 0), sigma), 1, 1, 1, 1, cv2.BORDER_REPLICATE)
-    W = gray.shape[1] + 2
-    f = g.ravel()
-    k = idx + W + 1 + 2 * (idx // gray.shape[1])  # the same pixels in the padded image
-    c = f[k]
-    dxx = f[k + 1] - 2 * c + f[k - 1]
-    dyy = f[k + W] - 2 * c + f[k - W]
-    dxy = 0.25 * (f[k + W + 1] - f[k + W - 1] - f[k - W + 1] + f[k - W - 1])
+    flat pixel indices ``idx`` only (the filtering is dense, the eigen-analysis sparse).
+
+    Sobel's second derivatives smooth across the derivative too, which keeps jagged
+    cracks elongated; plain central differences were measurably worse on them."""
+    g = cv2.GaussianBlur(gray, (0, 0), sigma)
+    dxx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3).ravel()[idx]
+    dyy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3).ravel()[idx]
+    dxy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3).ravel()[idx]
     half_trace = 0.5 * (dxx + dyy)
     root = np.sqrt((0.5 * (dxx - dyy)) ** 2 + dxy * dxy)
     l1 = half_trace + root  # > 0 across a dark valley
