@@ -161,3 +161,12 @@ def test_two_workers_give_the_same_report(tmp_path, good_wall):
     two = json.loads((tmp_path / "two" / "report.json").read_text())
     assert strip(one) == strip(two)
     assert sorted(p.name for p in (tmp_path / "two" / "annotated").iterdir()) == ["w0.jpg", "w1.jpg", "w2.jpg"]
+
+
+def test_bad_reference_is_a_usage_error(tmp_path, good_wall, capsys):
+    path, _ = good_wall
+    bad = tmp_path / "ref.jpg"
+    bad.write_text("not a photo")
+    assert main(["run", str(path), "--reference", str(bad), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "ref.jpg" in err and "not an image" in err and "Traceback" not in err

@@ -61,9 +61,14 @@ def _cmd_run(args) -> int:
     if not specs:
         print("inspect run: give image files, globs or directories (or --sample)", file=sys.stderr)
         return EXIT_USAGE
-    if args.reference and not Path(args.reference).is_file():
-        print(f"inspect run: --reference {args.reference}: no such file", file=sys.stderr)
-        return EXIT_USAGE
+    if args.reference:
+        from eyehand.vision.io import ImageError, load_image
+
+        try:
+            load_image(args.reference)
+        except ImageError as exc:
+            print(f"inspect run: --reference {exc}", file=sys.stderr)
+            return EXIT_USAGE
     try:
         config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm),
                                reference=args.reference, detector=args.detector)
