@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from eyehand.vision.color import to_gray
+from eyehand.vision.morphology import black_tophat
 
 DETECTORS = ("classical", "learned")
 
@@ -73,8 +74,7 @@ def darkness(gray: np.ndarray, radius: int) -> np.ndarray:
     A square element (separable, so fast) of side ``2 radius + 1`` closes any dark
     structure narrower than that.
     """
-    se = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * radius + 1, 2 * radius + 1))
-    return cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT, se).astype(np.float32)
+    return black_tophat(gray, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)).astype(np.float32)
 
 
 def classical_score_map(image: np.ndarray, params: CrackDetectorParams = CrackDetectorParams()) -> np.ndarray:

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from skimage.morphology import skeletonize
+
+from eyehand.vision.morphology import skeletonize
 
 STRAIGHT_STEP = 0.948
 DIAGONAL_STEP = 1.343
