@@ -118,6 +118,11 @@ def test_bad_inputs_each_reported_and_good_ones_processed(open_tmp, good_wall, c
     names = ["good.jpg", "empty.jpg", "truncated.jpg", "text.jpg", "pixel.png", "bomb.png", "nogrid.jpg", "locked.jpg"]
     argv = ["run", *[str(d / n) for n in names], str(empty_dir), "--layout", "wall", "--out", str(out), "--quiet"]
     main(["run", str(good), "--out", str(tmp_path / "warm"), "--quiet"])  # import everything first
+    # Pillow imports its format plugins lazily; as 'nobody' it could not read them from a
+    # root-owned site-packages and would then know only PNG and JPEG for the rest of the session.
+    from PIL import Image
+
+    Image.init()
     capsys.readouterr()
     # Root reads any file: drop the effective uid to 'nobody' so locked.jpg is unreadable.
     as_nobody = os.geteuid() == 0
