@@ -69,12 +69,22 @@ def _valley_at(gray: np.ndarray, idx: np.ndarray, sigma: float) -> tuple[np.ndar
 
 
 def darkness(gray: np.ndarray, radius: int) -> np.ndarray:
-    """Black-hat: how much darker than its neighbourhood each pixel is (float32).
+    """Black-hat: how much darker than its neighbourhood each pixel is, in gray levels.
 
     A square element (separable, so fast) of side ``2 radius + 1`` closes any dark
-    structure narrower than that.
+    structure narrower than that. A uint8 image gives a uint8 map.
     """
-    return black_tophat(gray, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)).astype(np.float32)
+    return black_tophat(gray, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8))
+
+
+def _percentile_u8(values: np.ndarray, q: float) -> float:
+    """``np.percentile(values, q)`` (linear interpolation) of uint8 values, from their
+    histogram: a 256-bin count instead of a partition of every value."""
+    counts = np.cumsum(np.bincount(values.ravel(), minlength=256))
+    pos = q / 100.0 * (counts[-1] - 1)
+    k = int(np.floor(pos))
+    lo, hi = np.searchsorted(counts, [k, min(k + 1, counts[-1] - 1)], side="right")
+    return float(lo + (pos - k) * (hi - lo))
 
 
 def classical_score_map(image: np.ndarray, params: CrackDetectorParams = CrackDetectorParams()) -> np.ndarray:
@@ -99,7 +109,7 @@ def _score_and_darkness(image: np.ndarray, params: CrackDetectorParams):
     # texture (streaks, terrazzo grains), measured as a high percentile of D, which a
     # crack covering a few percent of the tile does not move.
     # (every other row and column is plenty for a percentile, at a quarter of the cost)
-    texture = float(np.percentile(D[::2, ::2], params.texture_percentile))
+    texture = _percentile_u8(D[::2, ::2], params.texture_percentile)
     contrast = max(params.contrast, params.texture_factor * texture)
     # Elongation is at most 1, so where D is well below the contrast threshold the score
     # is ~0 whatever the shape: analyse the shape only where it can matter.
@@ -164,25 +174,30 @@ def crack_mask(
 
     ``darkness_map``, if given, is :func:`darkness` of the image (saves recomputing it).
     """
+    out = np.zeros(score.shape, bool)
     if score.max() < params.high:
-        return np.zeros(score.shape, bool)
+        return out
     low = score >= params.low
+    # Everything below happens within 5 px of a hysteresis region (the 9x9 and 3x3
+    # dilations): work on their bounding box plus that margin, where the image has it.
+    rows, cols = np.flatnonzero(low.any(axis=1)), np.flatnonzero(low.any(axis=0))
+    y0, x0 = max(rows[0] - 5, 0), max(cols[0] - 5, 0)
+    box = np.s_[y0 : rows[-1] + 6, x0 : cols[-1] + 6]
+    low, score = low[box], score[box]
     n, labels = cv2.connectedComponents(low.astype(np.uint8), connectivity=8)
-    if n <= 1:
-        return np.zeros(score.shape, bool)
     keep = np.zeros(n, bool)
     keep[np.unique(labels[score >= params.high])] = True
     keep[0] = False
     mask = keep[labels]
     if image is not None and mask.any():
         D = darkness_map if darkness_map is not None else darkness(to_gray(image), params.closing_radius)
+        D = D[box]
         local_peak = cv2.dilate(D * mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9)))
         grown = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         mask = grown & (D >= 0.5 * local_peak) & (local_peak > 0)
     # Drop short pieces: the diagonal of a component's rotated bounding box bounds its length.
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    keep = np.zeros(n, bool)
-    for k in range(1, n):
-        if max(stats[k, cv2.CC_STAT_WIDTH], stats[k, cv2.CC_STAT_HEIGHT]) >= params.min_length_px:
-            keep[k] = True
-    return keep[labels]
+    keep = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= params.min_length_px
+    keep[0] = False
+    out[box] = keep[labels]
+    return out

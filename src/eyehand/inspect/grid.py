@@ -15,7 +15,6 @@ cells shrunk by half the measured grout width.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import cv2
@@ -253,18 +252,7 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
 
     Returns sample points (N, 2), unit normals (N, 2), profiles (N, S), offsets (S,).
     """
-    ts = []
-    a, b = span
-    t = np.arange(a, b, 1.0)
-    for t0 in t:
-        ts.append(np.linspace(t0 + 0.2, t0 + 0.8, per_cell))
-    ts = np.concatenate(ts) if ts else np.zeros(0)
-    if fixed_axis == 0:
-        lat = np.column_stack([np.full_like(ts, k), ts])
-        d_lat = np.array([1.0, 0.0])
-    else:
-        lat = np.column_stack([ts, np.full_like(ts, k)])
-        d_lat = np.array([0.0, 1.0])
+    lat, d_lat = _line_samples(fixed_axis, k, span, per_cell)
     p = _apply(H, lat)
     q = _apply(H, lat + 1e-3 * d_lat)
     n = q - p
@@ -275,6 +263,16 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
     my = pts[..., 1].astype(np.float32)
     prof = cv2.remap(gray_f32, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
     return p, n, prof, offs
+
+
+def _line_samples(fixed_axis, k, span, per_cell):
+    """Lattice points along line ``fixed_axis = k``, ``per_cell`` per cell of ``span``,
+    and the lattice direction across the line."""
+    a, b = span
+    ts = (np.arange(a, b, 1.0)[:, None] + np.linspace(0.2, 0.8, per_cell)[None, :]).ravel()
+    if fixed_axis == 0:
+        return np.column_stack([np.full_like(ts, k), ts]), np.array([1.0, 0.0])
+    return np.column_stack([ts, np.full_like(ts, k)]), np.array([0.0, 1.0])
 
 
 def _apply(H, pts):
@@ -291,9 +289,7 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     tile_level = np.median(ends, axis=1)
     partial = np.isnan(tile_level)  # profiles that run off the image: median of the rest
     if partial.any():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # rows with no pixel at all
-            tile_level[partial] = np.nanmedian(ends[partial], axis=1)
+        tile_level[partial] = _nanmedian_rows(ends[partial])
     c0, c1 = S // 3, S - S // 3
     core = Q[:, c0:c1]
     kpk = np.nanargmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0
@@ -315,6 +311,16 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     sr = offs[ri - 1] + np.clip(fr, 0, 1) * step
     ok &= np.isfinite(sl) & np.isfinite(sr)
     return sl, sr, ok
+
+
+def _nanmedian_rows(a: np.ndarray) -> np.ndarray:
+    """``np.nanmedian(a, axis=1)`` (NaN for an all-NaN row) by one sort: NaNs sort last."""
+    a = np.sort(a, axis=1)
+    n = (~np.isnan(a)).sum(axis=1)
+    r = np.arange(len(a))
+    lo = a[r, np.maximum(n - 1, 0) // 2]
+    hi = a[r, n // 2 - (n == 0)]
+    return np.where(n > 0, 0.5 * (lo + hi), np.nan)
 
 
 def _fit_line(points: np.ndarray) -> np.ndarray | None:
@@ -390,13 +396,11 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
             for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
                 # Spacing in px near this line sets the profile half-length.
                 span = (rng_span[0] - 1, rng_span[1] + 1)
-                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, 1.0, 1)
-                if len(p) == 0:
+                lat, d_lat = _line_samples(axis, k, span, 1)
+                if len(lat) == 0:
                     continue
                 # The pitch in px along the normal, per sample: profiles reach 35 % of it.
-                lat_step = np.array([[1.0, 0.0]]) if axis == 0 else np.array([[0.0, 1.0]])
-                lat_p = _apply(np.linalg.inv(H), p)
-                pitch = np.linalg.norm(_apply(H, lat_p + lat_step) - p, axis=1)
+                pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
                 half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
                 p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, per_cell)
                 inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)

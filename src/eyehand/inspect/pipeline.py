@@ -242,7 +242,7 @@ def inspect_path(path, config: InspectConfig | None = None, **options) -> ImageR
     name = str(path)
     try:
         r = _decode_reduction(path, config.work_side)
-        image = load_image(path, reduce=r)
+        image = load_image(path, reduce=r, as_gray=True)  # a JPEG's luma plane: no colour decode
     except ImageError as exc:
         return ImageResult(name, "error", exc.reason)
     result = inspect_image(image, config, path=name, scale=float(r))

@@ -79,13 +79,11 @@ def _branch_count(skel: np.ndarray) -> int:
     junction = (S == 1) & (nb >= 3)
     n, labels = cv2.connectedComponents(S, connectivity=8)
     nj, jl = cv2.connectedComponents(junction.astype(np.uint8), connectivity=8)
-    total = 0
-    for k in range(1, n):
-        piece = labels == k
-        e = int((ends & piece).sum())
-        j = len(np.unique(jl[piece & junction]))
-        total += max(1, e + j - 1)
-    return total
+    ends_per_piece = np.bincount(labels[ends], minlength=n)[1:]
+    # Junction clusters per piece: distinct (piece, cluster) pairs over junction pixels.
+    pairs = np.unique(labels[junction].astype(np.int64) * nj + jl[junction])
+    junctions_per_piece = np.bincount(pairs // nj, minlength=n)[1:]
+    return int(np.maximum(1, ends_per_piece + junctions_per_piece - 1).sum())
 
 
 def quantify(mask: np.ndarray, px_per_mm: float) -> CrackStats:
@@ -101,6 +99,12 @@ def quantify(mask: np.ndarray, px_per_mm: float) -> CrackStats:
     mask = np.asarray(mask, bool)
     if not mask.any():
         return CrackStats()
+    full_size = mask.size
+    # Work on the cracks' bounding box plus a one-pixel ring of background where the image
+    # has one: skeleton, distances and branches are the same as on the whole crop, faster.
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    y0, x0 = max(rows[0] - 1, 0), max(cols[0] - 1, 0)
+    mask = mask[y0 : rows[-1] + 2, x0 : cols[-1] + 2]
     skel = skeletonize(mask)
     length = skeleton_length(skel)
     area = float(mask.sum())
@@ -122,7 +126,7 @@ def quantify(mask: np.ndarray, px_per_mm: float) -> CrackStats:
     else:
         orient = None
     my, mx = np.nonzero(mask)
-    bbox = (int(mx.min()), int(my.min()), int(mx.max() - mx.min() + 1), int(my.max() - my.min() + 1))
+    bbox = (int(mx.min() + x0), int(my.min() + y0), int(mx.max() - mx.min() + 1), int(my.max() - my.min() + 1))
     s = 1.0 / px_per_mm
     return CrackStats(
         length_px=length,
@@ -131,7 +135,7 @@ def quantify(mask: np.ndarray, px_per_mm: float) -> CrackStats:
         mean_width_mm=mean_w * s,
         max_width_px=max_w,
         max_width_mm=max_w * s,
-        area_fraction=area / mask.size,
+        area_fraction=area / full_size,
         orientation_deg=orient,
         branch_count=_branch_count(skel),
         bbox_px=bbox,
