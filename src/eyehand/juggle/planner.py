@@ -71,6 +71,7 @@ class ThrowTarget:
     theta_c: float
     phi_c: float
     flight_time: float
+    radial_offset: float = 0.0  # aim this far beyond (+) or short of (−) the nominal seat, m
 
 
 class ThrowModel:
@@ -84,7 +85,7 @@ class ThrowModel:
         e = np.array([math.cos(target.phi_c), math.sin(target.phi_c)])
         n = np.array([-e[1], e[0]])
         xy = np.array(c.p[:2])
-        return np.array([xy @ e - self.L * math.cos(target.theta_c), xy @ n,
+        return np.array([xy @ e - self.L * math.cos(target.theta_c) - target.radial_offset, xy @ n,
                          (c.t - t_release) - target.flight_time])
 
     def error(self, u, target: ThrowTarget, wind=(0.0, 0.0)) -> np.ndarray:
@@ -132,9 +133,18 @@ class RunToRun:
         self.offset = {"A": np.zeros(3), "B": np.zeros(3)}
         self.history: list[dict] = []
 
+    def offset_for(self, key: str) -> np.ndarray:
+        """The offset of throw ``key`` (a cup, or a cup and ball), zero until it has learned."""
+        return self.offset.setdefault(key, np.zeros(3))
+
     def update(self, cup: str, J: np.ndarray, e: np.ndarray) -> np.ndarray:
-        step = np.clip(self.gamma * np.linalg.solve(J, np.asarray(e, float)), -self.max_step, self.max_step)
-        self.offset[cup] = self.offset[cup] - step
+        """One correction from the miss ``e``. ``J`` square: u − γ Ĵ⁻¹ e; ``J`` with fewer rows
+        than columns (only some misses are corrected): the least-norm step, Ĵ⁺ e."""
+        J = np.asarray(J, float)
+        e = np.asarray(e, float)
+        d = np.linalg.solve(J, e) if J.shape[0] == J.shape[1] else np.linalg.lstsq(J, e, rcond=None)[0]
+        step = np.clip(self.gamma * d, -self.max_step, self.max_step)
+        self.offset[cup] = self.offset_for(cup) - step
         self.history.append({"cup": cup, "error": [float(x) for x in e],
                              "offset": [float(x) for x in self.offset[cup]]})
         return self.offset[cup]

@@ -50,6 +50,7 @@ class SimConfig:
     catch_tilt_deg: float = -12.0
     cup_cant_deg: float = 8.0
     separation_deg: float = 7.5
+    aim_radial: float = 0.0
     exposure: float = 0.008
     latency: float = 0.020
     pixel_noise: float = 2.0
@@ -57,10 +58,13 @@ class SimConfig:
     target_restitution: float = 0.10
     model_cd_scale: float = 1.0
     use_wind_estimate: bool = True
-    gamma: float = 0.0
-    learn_gate: float = 0.05
-    learn_lateral: bool = False
+    gamma: float = 0.3
+    learn_gate: float = 0.12
+    learn_clip: float = 0.03
+    learn_lateral: bool = True
     learn_diagonal: bool = False
+    learn_time: bool = False
+    q_accel: float = 0.05
     horizon: float = 0.3
     throw_accel: float = 340.0
     release_decel: float = 500.0
@@ -90,6 +94,7 @@ class Flight:
     catcher: str
     t_release: float
     origin: str
+    slot: int = 0
     u: tuple | None = None
     ekf: FlightEKF | None = None
     predictions: list = field(default_factory=list)
@@ -101,12 +106,26 @@ class Flight:
     true_crossing: tuple | None = None
     observed_error: tuple | None = None
     true_error: tuple | None = None
+    # world-side diagnostics, for classifying drops only (never seen by the controller)
+    ball_hit: bool = False
+    swaps: int = 0
+    contact_gap: float | None = None
+    final_error: float | None = None
+    landing_miss: float | None = None
+    cause: str | None = None
+    free_state: tuple | None = None
+    true_landing: tuple | None = None
+    contact_arm: tuple | None = None
 
     def summary(self) -> dict:
         return {"index": self.index, "ball": self.ball, "thrower": self.thrower, "catcher": self.catcher,
                 "t_release": self.t_release, "origin": self.origin, "outcome": self.outcome,
                 "frames": self.frames, "u": list(self.u) if self.u is not None else None,
-                "observed_error": self.observed_error, "true_error": self.true_error}
+                "observed_error": self.observed_error, "true_error": self.true_error,
+                "ball_hit": self.ball_hit, "swaps": self.swaps, "contact_gap": self.contact_gap,
+                "final_error": self.final_error, "true_landing": self.true_landing,
+                "contact_arm": self.contact_arm,
+                "last_prediction": list(self.predictions[-1][1:2]) + list(self.predictions[-1][2]) if self.predictions else None, "landing_miss": self.landing_miss, "cause": self.cause}
 
 
 class _Axis:
@@ -194,6 +213,7 @@ class SimResult:
     flights: list
     learning: list
     tracking: dict
+    drop_causes: dict
 
     def to_dict(self) -> dict:
         return {"schema_version": 1, **asdict(self)}
@@ -237,29 +257,38 @@ class JuggleSim:
         self._J: dict = {}
 
     # ----------------------------------------------------------------- planning helpers
-    def _target(self, thrower: str) -> ThrowTarget:
-        # A throws with the arm panned +sep, B with −sep: the two balls in the air fly in
-        # vertical planes 2·sep apart instead of crossing each other's path
-        pan = math.radians(self.sim.separation_deg) * (1.0 if thrower == "A" else -1.0)
-        return ThrowTarget(self.catch_theta, wrap(pan + (math.pi if thrower == "A" else 0.0)), self.sim.flight_time)
+    def _pan(self, slot: int) -> float:
+        """Arm pan of every throw and catch of ball ``slot`` (0 or 1): ball 0 flies in the
+        vertical plane at +sep, ball 1 at −sep, whichever cup throws it. A ball is caught
+        and thrown again in its own plane, so the pan only swings (between the planes) while
+        both balls are in the air and never with a ball sitting in a cup."""
+        return math.radians(self.sim.separation_deg) * (1.0 if slot == 0 else -1.0)
 
-    def _plan(self, thrower: str, u_prev):
+    def _target(self, thrower: str, slot: int) -> ThrowTarget:
+        pan = self._pan(slot)
+        return ThrowTarget(self.catch_theta, wrap(pan + (math.pi if thrower == "A" else 0.0)), self.sim.flight_time,
+                           self.sim.aim_radial)
+
+    def _plan(self, thrower: str, slot: int, u_prev):
+        key = f"{thrower}{slot}"
         wind = tuple(self.wind_estimate) if self.sim.use_wind_estimate else (0.0, 0.0)
-        J_prev = self._J.get(thrower)
-        u, J = self.model.solve(self._target(thrower), u_prev[thrower], wind, iters=3, J=J_prev)
-        self._J[thrower] = J
-        u_prev[thrower] = u
-        return u + self.r2r.offset[thrower], J
+        J_prev = self._J.get(key)
+        u, J = self.model.solve(self._target(thrower, slot), u_prev[key], wind, iters=3, J=J_prev)
+        self._J[key] = J
+        u_prev[key] = u
+        # one learned offset per cup: its release bias and the mean wind along its flight
+        # direction are the same for both balls' planes
+        return u + self.r2r.offset_for(thrower), J
 
     def _seat(self, cup: str, pan: float, tilt: float) -> np.ndarray:
         phi_v, th_v = virtual_angles(cup, pan, tilt)
         return self.L * np.array([math.cos(th_v) * math.cos(phi_v), math.cos(th_v) * math.sin(phi_v),
                                   math.sin(th_v)])
 
-    def _feed_state(self, catcher: str, t_arrive: float, t_now: float):
+    def _feed_state(self, catcher: str, slot: int, t_arrive: float, t_now: float):
         """Where to drop a ball from rest so that it reaches ``catcher``'s nominal catch
         point at ``t_arrive``: found by integrating the true drop (the helper practised)."""
-        phi_c = self._target("B" if catcher == "A" else "A").phi_c
+        phi_c = self._target("B" if catcher == "A" else "A", slot).phi_c
         p_c = self.L * np.array([math.cos(self.catch_theta) * math.cos(phi_c),
                                  math.cos(self.catch_theta) * math.sin(phi_c), math.sin(self.catch_theta)])
         fall = t_arrive - t_now
@@ -295,9 +324,9 @@ class JuggleSim:
         world.set_arm(0.0, 0.0, tilt0, 0.0)
         world.place_ball(0, self._seat("A", 0.0, tilt0) + np.array([0, 0, 0.002]))
         t_start = 0.6
-        sep = math.radians(sim.separation_deg)
-        u_prev = {"A": np.array([math.radians(10.0), 14.6, sep]),
-                  "B": np.array([math.radians(10.0), 14.6, math.pi - sep])}
+        u_prev = {f"{cup}{slot}": np.array([math.radians(10.0), 14.6,
+                                            wrap(self._pan(slot) + (0.0 if cup == "A" else math.pi))])
+                  for cup in "AB" for slot in (0, 1)}
         flights: list[Flight] = []
         active: list[Flight] = []
         pending_feeds: list[tuple] = []
@@ -324,11 +353,11 @@ class JuggleSim:
             for fd in list(pending_feeds):
                 ball, catcher, t_arrive, idx = fd
                 if t >= t_arrive - 0.3:
-                    p0 = self._feed_state(catcher, t_arrive, t)
+                    p0 = self._feed_state(catcher, idx % 2, t_arrive, t)
                     world.place_ball(ball, p0)
                     parked.discard(ball)
-                    f = Flight(len(flights), ball, "feed", catcher, t, "feed")
-                    f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model)
+                    f = Flight(len(flights), ball, "feed", catcher, t, "feed", slot=idx % 2)
+                    f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model, q_accel=sim.q_accel)
                     f.ekf.start(t, p0, (0, 0, 0), self.wind_estimate, sigma_p=0.02, sigma_v=0.05)
                     flights.append(f)
                     active.append(f)
@@ -339,7 +368,7 @@ class JuggleSim:
             cup_k = PATTERN[k_next % 4]
             if throw is None and t >= t_k - 0.235:
                 # plan throw k from the cup's current pose
-                u, J = self._plan(cup_k, u_prev)
+                u, J = self._plan(cup_k, k_next % 2, u_prev)
                 th_r, w_r, ph_r = u
                 th_s = th_r - w_r * w_r / (2 * sim.throw_accel)
                 D = 2 * (th_r - th_s) / w_r
@@ -377,10 +406,10 @@ class JuggleSim:
                             b = None
                         catcher = "B" if cup == "A" else "A"
                         f = Flight(len(flights), b if b is not None else -1, cup, catcher, t, "throw",
-                                   u=tuple(float(x) for x in throw["u"]))
+                                   slot=throw["k"] % 2, u=tuple(float(x) for x in throw["u"]))
                         f.J = throw["J"]
                         p_r, v_r = release_state(throw["u"], L)
-                        f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model)
+                        f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model, q_accel=sim.q_accel)
                         f.ekf.start(t, p_r, v_r, self.wind_estimate)
                         flights.append(f)
                         if b is not None:
@@ -419,8 +448,7 @@ class JuggleSim:
                         target = arm_angles(catch_for.catcher, phi_c, th_c)
                         hold_target = target
                 elif catch_for is not None:
-                    phi_n = self._target(catch_for.thrower if catch_for.thrower != "feed" else
-                                         ("B" if catch_for.catcher == "A" else "A")).phi_c
+                    phi_n = self._target("B" if catch_for.catcher == "A" else "A", catch_for.slot).phi_c
                     target = arm_angles(catch_for.catcher, phi_n, self.catch_theta)
                     hold_target = target
                 if throw is None:
@@ -441,6 +469,20 @@ class JuggleSim:
                     f.t_contact = t
                     back = min(len(state_hist), 41)
                     f.contact_state = (t - (back - 1) * dt, state_hist[-back][f.ball])
+                    seat = self._seat(f.catcher, pan.plant.theta, tilt.plant.theta)
+                    f.contact_gap = float(np.linalg.norm(np.asarray(states[f.ball][0]) - seat))
+                    f.contact_arm = (pan.plant.theta, tilt.plant.theta, ref_pan.th, ref_tilt.th)
+            for f in active:
+                # the last free-flight state well above the cups (for scoring flights that
+                # never touched a cup)
+                if f.outcome == "flying" and f.t_contact is None and f.ball >= 0:
+                    pz, vz = states[f.ball][0][2], states[f.ball][1][2]
+                    if vz < 0 and pz > 0.1 and t > f.t_release + 0.1:
+                        f.free_state = (t, states[f.ball])
+            if sim.balls == 2 and world.touching_balls():
+                for f in active:
+                    if f.outcome == "flying" and f.t_contact is None:
+                        f.ball_hit = True
             if trace is not None and step % 5 == 0:
                 trace.append((t, pan.plant.theta, tilt.plant.theta, ref_tilt.th, [tuple(s[0]) for s in states],
                               [tuple(s[1]) for s in states]))
@@ -452,30 +494,33 @@ class JuggleSim:
                     paths = [np.array([hist[-1 - n_back][i], hist[-1][i]]) for i in range(len(states))
                              if i not in parked]
                     img = self.renderer.render(paths, out=frame_buf).copy()
-                    frame_queue.append((t + sim.latency, t_mid, img))
+                    truth = [np.asarray(hist[-1 - n_back // 2][i]) for i in range(len(states))]
+                    frame_queue.append((t + sim.latency, t_mid, img, truth))
                 next_frame += frame_period
             while frame_queue and frame_queue[0][0] <= t + 1e-9:
-                _, t_mid, img = frame_queue.popleft()
+                _, t_mid, img, truth = frame_queue.popleft()
                 frames_seen += 1
+                live = []
                 for f in active:
                     if f.outcome != "flying" or f.ekf is None or t_mid < f.t_release:
                         continue
                     f.ekf.predict(t_mid)
                     z, _ = f.ekf.measurement()
-                    if not (0 < z[2] < 200):
-                        continue
-                    half = int(2.5 * z[2] + 18)
-                    dets = detect_balls(img, self.tracker_cfg, camera=self.cam,
-                                        rois=[(int(z[0]) - half, int(z[1]) - half, 2 * half, 2 * half)])
-                    best = None
-                    for d in dets:
-                        zm = (d.centre[0], d.centre[1], d.radius)
-                        g = f.ekf.gate(zm)
-                        if g < 40 and (best is None or g < best[0]):
-                            best = (g, zm)
-                    if best is not None:
-                        f.ekf.update(t_mid, best[1])
-                        f.estimates.append((t_mid, f.ekf.x.copy(), best[1]))
+                    if 0 < z[2] < 200:
+                        live.append((f, z))
+                pairs = self._associate(img, live)
+                for f, z in live:
+                    zm = pairs.get(f.index)
+                    if zm is not None:
+                        if sim.balls == 2:
+                            # scoring only: was the detection the other ball's?
+                            own = f.ekf.measurement(np.r_[truth[f.ball], np.zeros(5)])[0]
+                            other = f.ekf.measurement(np.r_[truth[1 - f.ball], np.zeros(5)])[0]
+                            uv = np.asarray(zm[:2])
+                            if np.linalg.norm(uv - other[:2]) < np.linalg.norm(uv - own[:2]):
+                                f.swaps += 1
+                        f.ekf.update(t_mid, zm)
+                        f.estimates.append((t_mid, f.ekf.x.copy(), zm))
                         f.frames += 1
                         detections += 1
                     c = f.ekf.crossing(L)
@@ -496,6 +541,8 @@ class JuggleSim:
                     v_true = states[f.ball][1]
                     ok = (np.linalg.norm(np.asarray(p_true) - seat) < 0.045 and np.linalg.norm(v_true) < 1.5)
                     self._score(f, true_k, w_true)
+                    if not ok:
+                        f.cause = self._classify(f)
                     if ok:
                         f.outcome = "caught"
                         catches += 1
@@ -524,11 +571,22 @@ class JuggleSim:
                             J = np.diag([f.J[0, 0], f.J[1, 2], 1.0])[:, [0, 2, 1]]
                             e = e.copy()
                             e[2] = 0.0
+                        # robust step: each miss clipped to ±learn_clip, so one gusty or
+                        # disturbed throw moves the launch by a bounded amount
+                        e = np.clip(e, -sim.learn_clip, sim.learn_clip)
+                        if not sim.learn_time:
+                            # correct where the ball lands, leave its flight time free (the
+                            # catching cup waits): the least-norm launch change, Ĵ[:2]⁺ e[:2]
+                            J, e = J[:2], e[:2]
                         self.r2r.update(f.thrower, J, e)
                     active.remove(f)
             if progress is not None and step % 10000 == 0:
                 progress(t, catches, drops)
         world.close()
+        causes: dict = {}
+        for fl in flights:
+            if fl.outcome == "dropped":
+                causes[fl.cause] = causes.get(fl.cause, 0) + 1
         pred_err = [fl.true_error[0] for fl in flights if fl.true_error]
         time_err = [fl.true_error[1] for fl in flights if fl.true_error]
         self.flights = flights
@@ -536,7 +594,60 @@ class JuggleSim:
             sim.to_dict(), self.seed, catches, drops, feeds, throws, longest,
             _stats(pred_err), _stats(time_err), self.restitution, _time.perf_counter() - wall0,
             [fl.summary() for fl in flights], self.r2r.history,
-            {"frames": frames_seen, "detections": detections})
+            {"frames": frames_seen, "detections": detections}, causes)
+
+    def _associate(self, img, live) -> dict:
+        """Detections for the flights in ``live`` [(flight, predicted (u, v, r))], by flight
+        index. Each flight searches a window round its prediction; every (flight,
+        detection) pair inside the gate competes and the closest pairs win, one detection
+        per flight and one flight per detection. Two balls whose predicted images overlap
+        give one merged blob that fits neither: both coast on the model that frame, and
+        re-acquire (through the gate) once they separate."""
+        if not live:
+            return {}
+        rois = []
+        for _, z in live:
+            half = int(2.5 * z[2] + 18)
+            rois.append((int(z[0]) - half, int(z[1]) - half, 2 * half, 2 * half))
+        dets = detect_balls(img, self.tracker_cfg, camera=self.cam, rois=rois)
+        cands = []
+        for d in dets:
+            zm = (d.centre[0], d.centre[1], d.radius)
+            if any(abs(zm[0] - c[0]) < 1.0 and abs(zm[1] - c[1]) < 1.0 for _, _, _, c in cands):
+                continue  # the same ball found through two overlapping windows
+            for i, (f, _) in enumerate(live):
+                g = f.ekf.gate(zm)
+                if g < 40:
+                    cands.append((g, i, len(cands), zm))
+        blocked = set()
+        for i in range(len(live)):
+            for j in range(i + 1, len(live)):
+                zi, zj = live[i][1], live[j][1]
+                if math.hypot(zi[0] - zj[0], zi[1] - zj[1]) < 1.2 * (zi[2] + zj[2]):
+                    blocked.update((i, j))
+        out, used_f, used_d = {}, set(), set()
+        for g, i, k, zm in sorted(cands, key=lambda c: c[0]):
+            key = (round(zm[0], 3), round(zm[1], 3))
+            if i in used_f or key in used_d or i in blocked:
+                continue
+            used_f.add(i)
+            used_d.add(key)
+            out[live[i][0].index] = zm
+        return out
+
+    def _classify(self, f: Flight) -> str:
+        """Why a flight was dropped, from the world's side (first matching cause wins)."""
+        if f.ball_hit:
+            return "ball-ball collision"
+        if f.swaps:
+            return "tracker swap"
+        if f.final_error is not None and f.final_error > 0.025:
+            return "wrong catch point"
+        if f.t_contact is None:
+            return "cup not there" if f.final_error is not None else "no prediction"
+        if f.contact_gap is not None and f.contact_gap > self.cfg.arm.cup_inner_radius:
+            return "rim hit"
+        return "bounce-out"
 
     def _score(self, f: Flight, true_k: float, w_true) -> None:
         """Compare the prediction made ``horizon`` before the true catch with the true
@@ -545,7 +656,7 @@ class JuggleSim:
         if f.origin == "throw" and f.ekf is not None and f.ekf.n_updates >= 5:
             # the learning signal: where the tracker's final fit says the ball came down
             # through the catch height (radial, lateral, time miss)
-            tgt = self._target(f.thrower)
+            tgt = self._target(f.thrower, f.slot)
             z_t = L * math.sin(tgt.theta_c)
             above = [(te, x) for te, x, _ in f.estimates if x[2] > z_t + 0.05 and x[5] < 0]
             c_obs = None
@@ -554,15 +665,26 @@ class JuggleSim:
                 c_obs = predict_plane(te, x[:6], z_t, f.ekf.k, 9.81, x[6:8])
             if c_obs is not None:
                 f.observed_error = tuple(float(x) for x in self.model.landing_error(c_obs, f.t_release, tgt))
-        if f.contact_state is None:
+        if f.contact_state is None and f.free_state is None:
             return
-        # the true free flight from 40 ms before the ball first touched a cup
-        t0, (p0, v0) = f.contact_state
+        # the true free flight from 40 ms before the ball first touched a cup (or from the
+        # last free state above the cups, if it never touched one)
+        t0, (p0, v0) = f.contact_state if f.contact_state is not None else f.free_state
         c = predict_crossing(t0, tuple(p0) + tuple(v0), L, true_k, 9.81, (w_true[0], w_true[1]), h=0.002)
         if c is None:
             return
         f.true_crossing = (c.t, c.p)
+        if f.predictions:
+            f.final_error = float(np.linalg.norm(np.asarray(f.predictions[-1][2]) - np.asarray(c.p)))
+        tgt = self._target(f.thrower, f.slot) if f.thrower != "feed" else None
+        if tgt is not None:
+            nominal = self.L * np.array([math.cos(tgt.theta_c) * math.cos(tgt.phi_c),
+                                         math.cos(tgt.theta_c) * math.sin(tgt.phi_c), math.sin(tgt.theta_c)])
+            f.landing_miss = float(np.linalg.norm(nominal - np.asarray(c.p)))
+            cz = predict_plane(t0, tuple(p0) + tuple(v0), nominal[2], true_k, 9.81, (w_true[0], w_true[1]), h=0.002)
+            if cz is not None:
+                f.true_landing = tuple(float(x) for x in self.model.landing_error(cz, f.t_release, tgt))
         before = [pr for pr in f.predictions if pr[0] <= c.t - sim.horizon]
-        if before:
+        if before and f.contact_state is not None:
             _, tc, pc = before[-1]
             f.true_error = (float(np.linalg.norm(np.asarray(pc) - np.asarray(c.p))), abs(tc - c.t))

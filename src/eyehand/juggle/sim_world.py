@@ -152,6 +152,11 @@ class JugglerWorld:
         pb.stepSimulation(physicsClientId=c)
         return [self.ball_state(i) for i in range(len(self.balls))]
 
+    def touching_balls(self) -> bool:
+        """Are the first two balls in contact with each other?"""
+        return len(self.balls) > 1 and len(pb.getContactPoints(self.balls[0], self.balls[1],
+                                                                physicsClientId=self.cid)) > 0
+
     def touching_arm(self, i: int) -> bool:
         return len(pb.getContactPoints(self.balls[i], self.arm, physicsClientId=self.cid)) > 0
 
