@@ -19,6 +19,7 @@ bilinearly back to full size.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import time
@@ -31,10 +32,26 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from eyehand.datasets.folder import load_folder_dataset, read_sample
-from eyehand.inspect.learned import PAD_MULTIPLE, preprocess
+from eyehand.inspect.learned import CELL, PAD_MULTIPLE, preprocess
 
 DATASETS = ("crackforest", "masonry_dais", "magnetic_tile")
 WIDTHS = (12, 24, 32, 48)
+#: Extra draw weight of a magnetic_tile class among its defect images (Crack: fewest
+#: pixels, most confused with grinding streaks; Blowhole and Break: the classes a
+#: validation-fold run ranked worst against Free).
+CLASS_WEIGHT = {"Crack": 3.0, "Blowhole": 2.0, "Break": 2.0}
+#: Share of pixels of a defect-free crop whose loss forms the hard-negative term: the
+#: image score is a maximum, so the few highest false alarms are what must go down.
+NEG_TOP_SHARE = 0.01
+
+
+def val_fold(stem: str) -> bool:
+    """A dev-internal validation fold: second SHA-1 byte divisible by 4 (about 1/4 of dev).
+
+    Used only with ``--hold-out-val`` to choose the recipe and the image score on dev;
+    the shipped net is then trained on the whole dev split.
+    """
+    return hashlib.sha1(stem.encode("utf-8")).digest()[1] % 4 == 0
 
 
 def conv_bn(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
@@ -62,6 +79,9 @@ class CrackNet(nn.Module):
         self.lat1 = nn.Conv2d(w2, w1, 1)
         self.dec1 = conv_bn(w1, w1)
         self.head = nn.Conv2d(w1, 1, 1)
+        # Defect-presence head on the coarsest features: one logit per 16x16 cell, i.e. a
+        # "does this cell hold any defect" map whose maximum is the image-level score.
+        self.cells = nn.Sequential(conv_bn(w4, w4), nn.Conv2d(w4, 1, 1))
 
     @staticmethod
     def _up(x: torch.Tensor) -> torch.Tensor:
@@ -75,30 +95,46 @@ class CrackNet(nn.Module):
         d3 = self.dec3(self.lat3(self._up(s4)) + s3)
         d2 = self.dec2(self.lat2(self._up(d3)) + s2)
         d1 = self.dec1(self.lat1(self._up(d2)) + s1)
-        return self._up(self.head(d1))  # logits at full resolution
+        # Pixel logits at full resolution, cell logits at 1/16.
+        return self._up(self.head(d1)), self.cells(s4)
 
 
-def load_dev(root: Path) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
-    """Gray float images (preprocessed) and float masks of the dev split of each set."""
+def load_dev(root: Path, hold_out_val: bool = False) -> dict[str, list]:
+    """Gray float images (preprocessed), float masks and labels of each dev split.
+
+    With ``hold_out_val`` the magnetic_tile stems of :func:`val_fold` are left out.
+    """
     data: dict[str, list] = {}
     for name in DATASETS:
         ds = load_folder_dataset(root / name, split="dev")
         pairs = []
         for sample in ds.samples:
+            if hold_out_val and name == "magnetic_tile" and val_fold(sample.stem):
+                continue
             image, mask = read_sample(sample)
             pairs.append((preprocess(image), mask.astype(np.float32), sample.label))
         data[name] = pairs
     return data
 
 
-def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generator):
+def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generator,
+                centre_on_defect: bool = False):
     h, w = x.shape
     if h < size or w < size:
         ph, pw = max(0, size - h), max(0, size - w)
         x = np.pad(x, ((0, ph), (0, pw)), mode="reflect")
         y = np.pad(y, ((0, ph), (0, pw)), mode="reflect")
         h, w = x.shape
-    r, c = rng.integers(0, h - size + 1), rng.integers(0, w - size + 1)
+    rows, cols = np.nonzero(y > 0.5) if centre_on_defect else ((), ())
+    if len(rows):
+        # A crop around a random defect pixel (offset up to a third of the crop): small
+        # magnetic-tile defects are missed by most uniform crops of a 300 px tile.
+        i = int(rng.integers(0, len(rows)))
+        off = rng.integers(-size // 3, size // 3 + 1, size=2)
+        r = int(np.clip(rows[i] - size // 2 + off[0], 0, h - size))
+        c = int(np.clip(cols[i] - size // 2 + off[1], 0, w - size))
+    else:
+        r, c = rng.integers(0, h - size + 1), rng.integers(0, w - size + 1)
     x, y = x[r:r + size, c:c + size], y[r:r + size, c:c + size]
     k = int(rng.integers(0, 4))
     x, y = np.rot90(x, k), np.rot90(y, k)
@@ -109,32 +145,184 @@ def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generato
     return np.ascontiguousarray(x), np.ascontiguousarray(y)
 
 
-def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share: float):
-    xs, ys = [], []
+def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share: float,
+               magnetic_share: float, centre_share: float, hardness: np.ndarray):
+    """A batch of augmented crops, and for each the index of its Free tile (or -1).
+
+    Free tiles are drawn in proportion to ``hardness`` (hard-negative mining: the tiles
+    whose recent crops drew the strongest false alarms come back more often).
+    """
+    xs, ys, free_idx = [], [], []
+    free_pool = [p for p in data["magnetic_tile"] if p[2] == "Free"]
+    defect_pool = [p for p in data["magnetic_tile"] if p[2] != "Free"]
+    weights = np.array([CLASS_WEIGHT.get(p[2], 1.0) for p in defect_pool])
+    weights /= weights.sum()
+    p_free = hardness / hardness.sum()
     for _ in range(batch):
-        name = DATASETS[min(2, int(rng.integers(0, len(DATASETS) + 1)))]
-        pairs = data[name]
-        if name == "magnetic_tile":
-            # Magnetic-tile defects are the hardest; it gets a double share of draws.
-            free = rng.random() < free_share
-            pool = [p for p in pairs if (p[2] == "Free") == free]
-            x, y, _ = pool[int(rng.integers(0, len(pool)))]
+        centre, k = False, -1
+        if rng.random() < magnetic_share:
+            # Magnetic-tile defects are the hardest; half its draws are clean tiles so
+            # that the net learns to stay quiet on grinding streaks and crop rims.
+            if rng.random() < free_share:
+                k = int(rng.choice(len(free_pool), p=p_free))
+                x, y, _ = free_pool[k]
+            else:
+                x, y, _ = defect_pool[int(rng.choice(len(defect_pool), p=weights))]
+                centre = rng.random() < centre_share
         else:
+            pairs = data[DATASETS[int(rng.integers(0, 2))]]
             x, y, _ = pairs[int(rng.integers(0, len(pairs)))]
-        cx, cy = random_crop(x, y, size, rng)
+        cx, cy = random_crop(x, y, size, rng, centre)
         xs.append(cx)
         ys.append(cy)
-    return torch.from_numpy(np.stack(xs)[:, None]), torch.from_numpy(np.stack(ys)[:, None])
+        free_idx.append(k)
+    return (torch.from_numpy(np.stack(xs)[:, None]), torch.from_numpy(np.stack(ys)[:, None]),
+            np.array(free_idx))
 
 
-def loss_fn(logits: torch.Tensor, target: torch.Tensor, pos_weight: float) -> torch.Tensor:
-    """BCE (positive pixels up-weighted, cracks are ~3 % of pixels) plus soft Dice."""
+def loss_fn(outputs, target: torch.Tensor, pos_weight: float, cell_weight: float,
+            neg_weight: float) -> tuple[torch.Tensor, np.ndarray]:
+    """Training loss, and the hard-negative loss of each crop (0 where it has a defect).
+
+    Pixel BCE (positives up-weighted, cracks are ~3 % of pixels) plus soft Dice, plus BCE
+    of the cell head against "the 16x16 cell holds a defect pixel", plus, on crops without
+    a defect pixel, the mean BCE of their top :data:`NEG_TOP_SHARE` pixels and top cell.
+    """
+    logits, cells = outputs
+    n = logits.shape[0]
+    clean = target.reshape(n, -1).amax(dim=1) == 0
+    k = max(1, int(NEG_TOP_SHARE * logits[0].numel()))
+    top_pixels = torch.topk(logits.reshape(n, -1), k, dim=1).values
+    neg = F.softplus(top_pixels).mean(dim=1) + F.softplus(cells.reshape(n, -1).amax(dim=1))
+    neg = neg * clean
+    hard = neg.detach().numpy()
     bce = F.binary_cross_entropy_with_logits(logits, target,
                                              pos_weight=torch.tensor(pos_weight))
     prob = torch.sigmoid(logits)
     inter = (prob * target).sum()
     dice = 1 - (2 * inter + 1) / (prob.sum() + target.sum() + 1)
-    return bce + dice
+    cell_target = F.max_pool2d(target, CELL)
+    cell_bce = F.binary_cross_entropy_with_logits(cells, cell_target,
+                                                  pos_weight=torch.tensor(pos_weight))
+    return bce + dice + cell_weight * cell_bce + neg_weight * neg.sum() / n, hard
+
+
+def _cell_border(cells: np.ndarray, border: int) -> np.ndarray:
+    h, w = cells.shape
+    return cells[border:h - border, border:w - border] if h > 2 * border and w > 2 * border \
+        else cells
+
+
+def validate(onnx_path: Path, root: Path) -> dict:
+    """Scores of ``onnx_path`` on the magnetic_tile validation fold (dev stems only).
+
+    Crack-class and pooled ODS F1 at τ = 2 px, and the image AUROC (any defect vs Free)
+    of the candidate image scores: the largest cell probability (all cells, or without the
+    outermost ring of cells) and the largest pixel score (all, or 10 px inside the edges).
+    """
+    from eyehand.datasets.evaluate import image_score
+    from eyehand.datasets.metrics import auroc, summarize_sweeps, sweep_counts
+    from eyehand.inspect.learned import HEAD, learned_detect
+
+    cv2.setNumThreads(1)
+    ds = load_folder_dataset(root / "magnetic_tile", split="dev")
+    sweeps, crack, labels = [], [], []
+    candidates: dict[str, list[float]] = {"cells_max": [], "cells_max_inner": [],
+                                          "pixel_max": [], "pixel_max_inner10": []}
+    for sample in ds.samples:
+        if not val_fold(sample.stem):
+            continue
+        image, mask = read_sample(sample)
+        out = learned_detect(image, onnx_path, onnx_path.parent / HEAD)
+        sweep = sweep_counts(out.score, mask, 2.0)
+        sweeps.append(sweep)
+        if sample.label == "Crack":
+            crack.append(sweep)
+        labels.append(bool(mask.any()))
+        candidates["cells_max"].append(float(out.cells.max()))
+        candidates["cells_max_inner"].append(float(_cell_border(out.cells, 1).max()))
+        candidates["pixel_max"].append(image_score(out.score))
+        candidates["pixel_max_inner10"].append(image_score(out.score, border=10))
+    return {
+        "val_images": len(labels), "val_defect_images": int(sum(labels)),
+        "val_crack_images": len(crack),
+        "val_ods_f1": summarize_sweeps(sweeps).ods_f1,
+        "val_crack_ods_f1": summarize_sweeps(crack).ods_f1 if crack else None,
+        "val_auroc": {k: auroc(np.array(labels), np.array(v)) for k, v in candidates.items()},
+    }
+
+
+#: Internal tensors of the exported graph that become the pooled feature outputs.
+FEATURE_TENSORS = {
+    "feat_enc3": "/enc3/enc3.1/enc3.1.2/Relu_output_0",
+    "feat_enc4": "/enc4/enc4.1/enc4.1.2/Relu_output_0",
+    "feat_dec1": "/dec1/dec1.2/Relu_output_0",
+}
+#: Inverse regularisation strengths tried for the image-level head (5-fold CV on dev).
+HEAD_CS = (0.01, 0.03, 0.1, 0.3, 1.0)
+
+
+def expose_features(path: Path) -> None:
+    """Add the feature tensors of :data:`FEATURE_TENSORS` to the ONNX file's outputs."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    model = onnx.load(str(path))
+    for name, tensor in FEATURE_TENSORS.items():
+        model.graph.node.append(helper.make_node("Identity", [tensor], [name], name=name))
+        model.graph.output.append(helper.make_tensor_value_info(
+            name, TensorProto.FLOAT, ["n", f"{name}_c", f"{name}_h", f"{name}_w"]))
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))
+
+
+def fit_head(onnx_path: Path, root: Path, hold_out_val: bool) -> dict:
+    """Fit the image-level head on magnetic_tile dev and write it next to the net.
+
+    Logistic regression (scikit-learn, standardised features of
+    :func:`eyehand.inspect.learned.image_features`) of "the mask has a defect pixel" on
+    magnetic_tile dev, the only set with defect-free images. C is chosen by 5-fold
+    stratified cross-validation AUROC. With ``hold_out_val`` (the net never saw the
+    validation fold) a head fitted on the other dev images is also scored on that fold.
+    """
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import roc_auc_score
+    from sklearn.model_selection import StratifiedKFold, cross_val_predict
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    from eyehand.inspect.learned import HEAD, image_features, run_net
+
+    cv2.setNumThreads(1)
+    ds = load_folder_dataset(root / "magnetic_tile", split="dev")
+    feats, labels, val = [], [], []
+    for sample in ds.samples:
+        image, mask = read_sample(sample)
+        outputs, shape = run_net(image, onnx_path)
+        feats.append(image_features(outputs, shape))
+        labels.append(bool(mask.any()))
+        val.append(val_fold(sample.stem))
+    X, y, val = np.array(feats), np.array(labels), np.array(val)
+
+    def model(c: float):
+        return make_pipeline(StandardScaler(), LogisticRegression(C=c, max_iter=5000))
+
+    folds = StratifiedKFold(5, shuffle=True, random_state=0)
+    cv_auroc = {c: float(roc_auc_score(y, cross_val_predict(
+        model(c), X, y, cv=folds, method="predict_proba")[:, 1])) for c in HEAD_CS}
+    best = max(cv_auroc, key=cv_auroc.get)
+    meta = {"head_images": len(y), "head_defect_images": int(y.sum()),
+            "head_cv_auroc": cv_auroc, "head_c": best}
+    if hold_out_val:
+        fitted = model(best).fit(X[~val], y[~val])
+        meta["val_head_auroc"] = float(roc_auc_score(y[val], fitted.predict_proba(X[val])[:, 1]))
+    final = model(best).fit(X, y)
+    scaler, logistic = final.named_steps.values()
+    head = {"mean": scaler.mean_.tolist(), "scale": scaler.scale_.tolist(),
+            "coef": logistic.coef_[0].tolist(), "intercept": float(logistic.intercept_[0]),
+            "C": best, "features": len(X[0]), "trained_on": "magnetic_tile dev"}
+    (onnx_path.parent / HEAD).write_text(json.dumps(head) + "\n")
+    return meta
 
 
 def export_onnx(model: nn.Module, path: Path) -> None:
@@ -142,9 +330,10 @@ def export_onnx(model: nn.Module, path: Path) -> None:
     dummy = torch.zeros(1, 1, 256, 256)
     path.parent.mkdir(parents=True, exist_ok=True)
     torch.onnx.export(
-        model, dummy, str(path), input_names=["image"], output_names=["logits"],
+        model, dummy, str(path), input_names=["image"], output_names=["logits", "cells"],
         opset_version=13, dynamo=False,
-        dynamic_axes={"image": {2: "h", 3: "w"}, "logits": {2: "h", 3: "w"}},
+        dynamic_axes={"image": {2: "h", 3: "w"}, "logits": {2: "h", 3: "w"},
+                      "cells": {2: "ch", 3: "cw"}},
     )
 
 
@@ -165,16 +354,39 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pos-weight", type=float, default=2.0)
     parser.add_argument("--free-share", type=float, default=0.5,
                         help="share of magnetic_tile draws that are defect-free tiles")
+    parser.add_argument("--magnetic-share", type=float, default=0.6,
+                        help="share of draws from magnetic_tile (the rest split evenly)")
+    parser.add_argument("--centre-share", type=float, default=0.7,
+                        help="share of magnetic defect crops centred on a defect pixel")
+    parser.add_argument("--cell-weight", type=float, default=1.0,
+                        help="weight of the cell (image-level) head's loss")
+    parser.add_argument("--neg-weight", type=float, default=1.0,
+                        help="weight of the hard-negative (top false alarms) loss term")
+    parser.add_argument("--hold-out-val", action="store_true",
+                        help="leave the magnetic_tile validation fold out (recipe choice) "
+                             "and score the net on it after training")
+    parser.add_argument("--validate", type=Path, default=None, metavar="ONNX",
+                        help="only score an exported net on the validation fold")
     args = parser.parse_args(argv)
+    if args.validate is not None:
+        # An already exported net: expose its features if needed, fit its head, score it.
+        import onnx
+
+        if "feat_enc3" not in {o.name for o in onnx.load(str(args.validate)).graph.output}:
+            expose_features(args.validate)
+        meta = fit_head(args.validate, args.datasets, hold_out_val=True)
+        print(json.dumps({**meta, **validate(args.validate, args.datasets)}, indent=2))
+        return 0
 
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(args.seed)
     assert args.crop % PAD_MULTIPLE == 0
     t0 = time.perf_counter()
-    data = load_dev(args.datasets)
+    data = load_dev(args.datasets, args.hold_out_val)
     print({k: len(v) for k, v in data.items()}, file=sys.stderr)
 
+    hardness = np.ones(sum(p[2] == "Free" for p in data["magnetic_tile"]))
     model = CrackNet()
     n_params = sum(p.numel() for p in model.parameters())
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
@@ -189,8 +401,14 @@ def main(argv: list[str] | None = None) -> int:
         # Cosine decay over the wall-clock budget: the schedule ends with the time.
         for g in opt.param_groups:
             g["lr"] = args.lr * 0.5 * (1 + np.cos(np.pi * min(1.0, elapsed / budget)))
-        x, y = draw_batch(data, args.batch, args.crop, rng, args.free_share)
-        loss = loss_fn(model(x), y, args.pos_weight)
+        x, y, free_idx = draw_batch(data, args.batch, args.crop, rng, args.free_share,
+                                    args.magnetic_share, args.centre_share, hardness)
+        loss, hard = loss_fn(model(x), y, args.pos_weight, args.cell_weight,
+                             args.neg_weight)
+        for i in np.flatnonzero(free_idx >= 0):
+            # Running hardness of that Free tile, floored so no tile is ever dropped.
+            j = free_idx[i]
+            hardness[j] = max(0.05, 0.5 * hardness[j] + 0.5 * float(hard[i]))
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -200,16 +418,26 @@ def main(argv: list[str] | None = None) -> int:
             print(f"step {step} loss {running:.4f} t {elapsed:.0f}s", file=sys.stderr)
     train_s = time.perf_counter() - t_train
     export_onnx(model, args.out)
+    expose_features(args.out)
+    t_head = time.perf_counter()
+    head_meta = fit_head(args.out, args.datasets, args.hold_out_val)
     meta = {
         "steps": step, "batch": args.batch, "crop": args.crop, "lr": args.lr,
         "threads": args.threads, "seed": args.seed, "params": n_params,
         "pos_weight": args.pos_weight, "free_share": args.free_share,
+        "magnetic_share": args.magnetic_share, "centre_share": args.centre_share,
+        "cell_weight": args.cell_weight, "class_weight": CLASS_WEIGHT,
+        "neg_weight": args.neg_weight, "neg_top_share": NEG_TOP_SHARE,
+        "hold_out_val": args.hold_out_val, "command": " ".join(sys.argv),
         "train_seconds": round(train_s, 1),
+        "head_seconds": round(time.perf_counter() - t_head, 1), **head_meta,
         "total_seconds": round(time.perf_counter() - t0, 1),
         "final_loss": running, "onnx_bytes": args.out.stat().st_size,
         "torch": torch.__version__, "opencv": cv2.__version__,
         "dev_images": {k: len(v) for k, v in data.items()},
     }
+    if args.hold_out_val:
+        meta["validation"] = validate(args.out, args.datasets)
     args.out.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
     print(json.dumps(meta), file=sys.stderr)
     return 0

@@ -106,6 +106,27 @@ def test_changed_config_does_not_reuse_rows(tmp_path):
     assert not any(resumed for _, resumed in again)
 
 
+def test_learned_detector_scores_images_with_its_image_head(tmp_path):
+    from eyehand.datasets.folder import read_sample
+    from eyehand.inspect.learned import learned_detect
+
+    ds = load_folder_dataset(make_folder(tmp_path / "d", n_cracked=1, n_clean=1))
+    for sample in ds.samples:
+        result = evaluate_image(sample, EvalConfig(detector="learned"))
+        expected = learned_detect(read_sample(sample)[0]).image_score
+        assert result.ok and result.image_score == pytest.approx(expected, abs=1e-7)
+
+
+def test_learned_config_key_covers_the_weights(monkeypatch):
+    import eyehand.inspect.learned as learned
+
+    cfg = EvalConfig(detector="learned")
+    before = cfg.key()
+    monkeypatch.setattr(learned, "weights_id", lambda: "retrained")
+    assert cfg.key() != before                     # new weights never resume old rows
+    assert EvalConfig().key() == EvalConfig().key()
+
+
 def test_process_pool_matches_in_process(tmp_path):
     ds = load_folder_dataset(make_folder(tmp_path / "d"))
     cfg = EvalConfig()

@@ -9,7 +9,19 @@ import cv2
 import numpy as np
 import pytest
 
-from eyehand.inspect.learned import WEIGHTS, learned_score_map, preprocess
+from eyehand.inspect.learned import (
+    BORDER,
+    CELL,
+    FEATURES,
+    WEIGHTS,
+    head_probability,
+    image_features,
+    learned_detect,
+    learned_score_map,
+    load_head,
+    preprocess,
+    run_net,
+)
 
 SHARED = Path(__file__).resolve().parents[3] / "shared" / "datasets"
 
@@ -32,6 +44,64 @@ def test_shape_dtype_range_for_any_size(shape):
                               else _surface(shape))
     assert score.shape == shape and score.dtype == np.float32
     assert np.all((score >= 0) & (score <= 1))
+
+
+@pytest.mark.parametrize("shape", [(45, 70), (16, 16), (1, 1), (33, 200)])
+def test_cell_map_covers_the_image_in_16_px_cells(shape):
+    image = np.full(shape, 128, np.uint8) if min(shape) < 10 else _surface(shape)
+    out = learned_detect(image)
+    # ceil(side / 16) cells: the image is padded up to a multiple of 16 first.
+    assert out.cells.shape == (-(-shape[0] // CELL), -(-shape[1] // CELL))
+    assert out.cells.dtype == np.float32 and np.all((out.cells >= 0) & (out.cells <= 1))
+    assert 0.0 <= out.image_score <= 1.0
+    np.testing.assert_array_equal(out.score, learned_score_map(image))
+    assert out.to_dict()["cells_shape"] == list(out.cells.shape)
+
+
+def test_head_probability_is_a_logistic_regression():
+    head = {"mean": [1.0, 2.0], "scale": [2.0, 4.0], "coef": [0.5, -1.0], "intercept": 0.25}
+    # Standardised features (3-1)/2 = 1 and (6-2)/4 = 1; logit 0.5 - 1 + 0.25 = -0.25.
+    assert head_probability(np.array([3.0, 6.0]), head) == pytest.approx(
+        1 / (1 + np.exp(0.25)), rel=1e-12)
+
+
+def test_image_features_pool_only_the_unpadded_image():
+    h, w = 40, 24                                    # padded to 48 x 32 by the net
+    rng = np.random.default_rng(1)
+    outputs, clean = {}, {}
+    for name, stride in FEATURES:
+        f = rng.random((1, 3, 48 // stride, 32 // stride)).astype(np.float32)
+        clean[name] = f.copy()
+        f[..., -(-h // stride):, :] = 99.0           # padding rows and columns: ignored
+        f[..., -(-w // stride):] = 99.0
+        outputs[name] = f
+    score = np.zeros((1, 1, 48, 32), np.float32)
+    score[0, 0, 5, 5] = 0.9                          # within BORDER of the edge: not "inner"
+    score[0, 0, 20, 12] = 0.6
+    score[0, 0, 45, 3] = 1.0                         # padding
+    # Padding is < 16 px, so every one of the ceil(H/16) x ceil(W/16) cells is kept.
+    cells = np.full((1, 1, 3, 2), 0.2, np.float32)
+    cells[0, 0, 2, 1] = 0.8
+    outputs.update(logits=score, cells=cells)
+    feats = image_features(outputs, (h, w))
+    assert BORDER > 5
+    # 2 poolings x 3 channels per layer, then the four map statistics.
+    assert feats.shape == (2 * 3 * len(FEATURES) + 4,)
+    stride = FEATURES[0][1]
+    first = clean[FEATURES[0][0]][0][:, :-(-h // stride), :-(-w // stride)]
+    np.testing.assert_allclose(feats[:3], first.mean(axis=(1, 2)), rtol=1e-6)
+    np.testing.assert_allclose(feats[3:6], first.max(axis=(1, 2)), rtol=1e-6)
+    inner_max, cell_max, score_mean, cell_mean = feats[-4:]
+    assert inner_max == pytest.approx(0.6) and cell_max == pytest.approx(0.8)
+    assert score_mean == pytest.approx((0.9 + 0.6) / (h * w))
+    assert cell_mean == pytest.approx((5 * 0.2 + 0.8) / 6)
+
+
+def test_shipped_head_takes_the_nets_features():
+    outputs, shape = run_net(_surface())
+    head = load_head()
+    n = len(image_features(outputs, shape))
+    assert len(head["coef"]) == len(head["mean"]) == len(head["scale"]) == n
 
 
 def test_gray_and_equal_channel_bgr_agree():

@@ -58,11 +58,13 @@ class EvalConfig:
         Operating point on the score map (and on the image score) for the decision,
         confusion matrix and gallery.
     image_score_quantile : float
-        The image score is this quantile of the score map (1.0 = the maximum).
+        For detectors without an image-level output (classical, a custom ``score_fn``):
+        the image score is this quantile of the score map (1.0 = the maximum).
     image_score_border : int
-        Pixels along each edge left out of the image score: crops of tiles have bright or
-        dark rims that are not defects (chosen on the magnetic_tile dev split, where it
-        raised the learned detector's AUROC from 0.58 to 0.70).
+        For the same detectors: pixels along each edge left out of the image score, since
+        crops of tiles have bright or dark rims that are not defects. The learned detector
+        scores an image with its own image-level head instead
+        (:attr:`eyehand.inspect.learned.LearnedOutput.image_score`).
     thresholds : tuple of float
         Sweep grid for ODS/OIS/AP.
     """
@@ -90,8 +92,17 @@ class EvalConfig:
         return asdict(self)
 
     def key(self) -> str:
-        """Short hash of the configuration, stored in every row for safe resumption."""
-        blob = json.dumps(self.to_dict(), sort_keys=True).encode()
+        """Short hash of the configuration, stored in every row for safe resumption.
+
+        For the learned detector it covers the shipped weights too, so retrained weights
+        never resume rows of the old ones.
+        """
+        d = self.to_dict()
+        if self.detector == "learned":
+            from eyehand.inspect.learned import weights_id
+
+            d["weights"] = weights_id()
+        blob = json.dumps(d, sort_keys=True).encode()
         return hashlib.sha1(blob).hexdigest()[:12]
 
 
@@ -104,6 +115,24 @@ def score_map(image: np.ndarray, detector: str) -> np.ndarray:
     from eyehand.inspect.cracks import crack_score_map
 
     return crack_score_map(image, detector=detector)
+
+
+def detect(image: np.ndarray, detector: str,
+           score_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+           ) -> tuple[np.ndarray, float | None]:
+    """Score map and, if the detector has one, its own image-level defect score.
+
+    The learned detector returns its image-level head's score; the classical detector and a
+    custom ``score_fn`` return ``None`` there (the caller derives it from the map).
+    """
+    if score_fn is not None:
+        return score_fn(image), None
+    if detector == "learned":
+        from eyehand.inspect.learned import learned_detect
+
+        out = learned_detect(image)
+        return out.score, out.image_score
+    return score_map(image, detector), None
 
 
 @dataclass(frozen=True)
@@ -174,7 +203,7 @@ def evaluate_image(sample: Sample, config: EvalConfig,
         return ImageResult(sample.stem, sample.label, key, error=str(exc))
     t0 = time.perf_counter()
     try:
-        score = score_fn(image) if score_fn is not None else score_map(image, config.detector)
+        score, head_score = detect(image, config.detector, score_fn)
     except (ValueError, RuntimeError, cv2.error) as exc:
         return ImageResult(sample.stem, sample.label, key, error=f"detector failed: {exc}")
     seconds = time.perf_counter() - t0
@@ -182,6 +211,9 @@ def evaluate_image(sample: Sample, config: EvalConfig,
     if score.shape != mask.shape:
         return ImageResult(sample.stem, sample.label, key,
                            error=f"detector returned {score.shape}, image is {mask.shape}")
+    if head_score is None:
+        head_score = image_score(score, config.image_score_quantile,
+                                 config.image_score_border)
     sweep = sweep_counts(score, mask, config.tolerance,
                          thresholds=np.asarray(config.thresholds))
     flagged = score >= config.threshold
@@ -190,8 +222,7 @@ def evaluate_image(sample: Sample, config: EvalConfig,
     return ImageResult(
         stem=sample.stem, label=sample.label, config_key=key,
         height=int(mask.shape[0]), width=int(mask.shape[1]), has_defect=bool(mask.any()),
-        image_score=image_score(score, config.image_score_quantile,
-                                config.image_score_border), seconds=seconds,
+        image_score=head_score, seconds=seconds,
         iou=inter / union if union else 1.0,
         dice=2 * inter / (union + inter) if union else 1.0,
         sweep=sweep.to_dict(),

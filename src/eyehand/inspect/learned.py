@@ -2,26 +2,71 @@
 
 The weights (``data/crack_net.onnx``, trained by ``tools/train_crack_net.py`` on the dev
 splits of the shared crack datasets) ship inside the package; inference needs only OpenCV,
-which eyehand already depends on. PyTorch is used for training only.
+which eyehand already depends on. PyTorch and scikit-learn are used for training only.
+
+The net has two heads: per-pixel crack/defect logits at full resolution (the score map)
+and, from its coarsest features, one defect-presence logit per 16x16 cell (the cell map).
+The image-level "replace this tile?" score comes from a third, image-level head
+(``data/crack_net_head.json``): a logistic regression over the net's features pooled over
+the whole image (per-channel mean and maximum of three layers) and four statistics of the
+two maps. It is fitted on defect-free and defective magnetic_tile dev images, so it learns
+which global patterns are grinding streaks, crop rims or uneven lighting rather than
+defects, which a maximum of the pixel map cannot.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import threading
+from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 
 import cv2
 import numpy as np
 
 #: The net downsamples four times by 2; inputs are padded to a multiple of this.
 PAD_MULTIPLE = 16
+#: Side in pixels of one cell of the net's defect-presence head (its 1/16 output).
+CELL = 16
 #: Floor of the per-image standard deviation (gray levels / 255) used to normalise, so a
 #: flat image is not amplified into noise.
 MIN_STD = 4.0 / 255.0
 WEIGHTS = "crack_net.onnx"
+HEAD = "crack_net_head.json"
+#: Pooled feature outputs of the net and their stride (input pixels per feature pixel).
+FEATURES = (("feat_enc3", 8), ("feat_enc4", 16), ("feat_dec1", 2))
+OUTPUTS = ("logits", "cells", *(name for name, _ in FEATURES))
+#: Pixels along each edge left out of the pixel-map maximum among the head's statistics.
+BORDER = 10
 
 _lock = threading.Lock()
+
+
+@dataclass(frozen=True)
+class LearnedOutput:
+    """The net's outputs for one image.
+
+    Attributes
+    ----------
+    score : (H, W) float32 ndarray in [0, 1]
+        Per-pixel crack/defect probability.
+    cells : (ceil(H / 16), ceil(W / 16)) float32 ndarray in [0, 1]
+        Probability that each 16x16 cell (row-major from the top-left corner) holds a
+        defect pixel.
+    image_score : float in [0, 1]
+        Probability from the image-level head that the image shows any defect.
+    """
+
+    score: np.ndarray
+    cells: np.ndarray
+    image_score: float
+
+    def to_dict(self) -> dict:
+        return {"shape": list(self.score.shape), "cells_shape": list(self.cells.shape),
+                "image_score": self.image_score}
 
 
 def preprocess(image: np.ndarray) -> np.ndarray:
@@ -50,24 +95,77 @@ def preprocess(image: np.ndarray) -> np.ndarray:
     return (x - x.mean()) / max(float(x.std()), MIN_STD)
 
 
-@lru_cache(maxsize=1)
-def _net() -> cv2.dnn.Net:
-    path = resources.files("eyehand.inspect") / "data" / WEIGHTS
-    with resources.as_file(path) as onnx_path:
+def _weights_path():
+    return resources.files("eyehand.inspect") / "data" / WEIGHTS
+
+
+@lru_cache(maxsize=4)
+def load_net(path: str | None = None) -> cv2.dnn.Net:
+    """The ONNX net at ``path`` (default: the shipped weights), loaded once per process."""
+    if path is not None:
+        return cv2.dnn.readNetFromONNX(str(path))
+    with resources.as_file(_weights_path()) as onnx_path:
         return cv2.dnn.readNetFromONNX(str(onnx_path))
 
 
-def learned_score_map(image: np.ndarray) -> np.ndarray:
-    """Per-pixel crack/defect probability from the shipped CNN.
+@lru_cache(maxsize=4)
+def load_head(path: str | None = None) -> dict:
+    """The image-level head (JSON: feature mean, scale, coefficients, intercept)."""
+    if path is not None:
+        return json.loads(Path(path).read_text())
+    return json.loads((resources.files("eyehand.inspect") / "data" / HEAD).read_text())
+
+
+@lru_cache(maxsize=1)
+def weights_id() -> str:
+    """Short SHA-1 of the shipped net and head: evaluations of different weights never mix."""
+    data = resources.files("eyehand.inspect") / "data"
+    digest = hashlib.sha1((data / WEIGHTS).read_bytes())
+    digest.update((data / HEAD).read_bytes())
+    return digest.hexdigest()[:12]
+
+
+def image_features(outputs: dict[str, np.ndarray], shape: tuple[int, int]) -> np.ndarray:
+    """The image-level head's input: pooled features and map statistics of one image.
 
     Parameters
     ----------
-    image : (H, W) uint8 gray or (H, W, 3) uint8 BGR ndarray
-        Any size of at least 1x1; it is reflect-padded to a multiple of 16 for the net.
+    outputs : dict
+        Raw net outputs by name (:data:`OUTPUTS`) for one padded image; ``logits`` and
+        ``cells`` as probabilities, each ``(1, C, h, w)``.
+    shape : (H, W)
+        Size of the image before padding; padding is left out of every pooling.
 
     Returns
     -------
-    (H, W) float32 ndarray in [0, 1]
+    (F,) float64 ndarray
+        For each of :data:`FEATURES`, the per-channel mean then maximum; then the maximum
+        of the pixel map :data:`BORDER` px inside the edges, the maximum of the cell map,
+        and the means of the pixel and cell maps.
+    """
+    h, w = shape
+    parts = []
+    for name, stride in FEATURES:
+        f = outputs[name][0][:, :-(-h // stride), :-(-w // stride)]
+        parts += [f.mean(axis=(1, 2)), f.max(axis=(1, 2))]
+    score = outputs["logits"][0, 0, :h, :w]
+    cells = outputs["cells"][0, 0, :-(-h // CELL), :-(-w // CELL)]
+    inner = (score[BORDER:h - BORDER, BORDER:w - BORDER]
+             if h > 2 * BORDER and w > 2 * BORDER else score)
+    parts.append(np.array([inner.max(), cells.max(), score.mean(), cells.mean()]))
+    return np.concatenate(parts).astype(np.float64)
+
+
+def head_probability(features: np.ndarray, head: dict) -> float:
+    """Logistic regression of the head on standardised ``features``."""
+    z = (features - np.asarray(head["mean"])) / np.asarray(head["scale"])
+    logit = float(z @ np.asarray(head["coef"]) + head["intercept"])
+    return float(1.0 / (1.0 + np.exp(-logit)))
+
+
+def run_net(image: np.ndarray, weights: str | Path | None = None,
+            ) -> tuple[dict[str, np.ndarray], tuple[int, int]]:
+    """Raw outputs of the net (maps as probabilities, padded) and the unpadded size.
 
     Raises
     ------
@@ -84,8 +182,63 @@ def learned_score_map(image: np.ndarray) -> np.ndarray:
     blob = x[None, None]
     # One cv2.dnn.Net is not safe to call from two threads at once.
     with _lock:
-        net = _net()
+        net = load_net(None if weights is None else str(weights))
         net.setInput(blob)
-        logits = net.forward()
-    logits = logits.reshape(x.shape)[:h, :w]
-    return (1.0 / (1.0 + np.exp(-logits))).astype(np.float32)
+        raw = net.forward(list(OUTPUTS))
+    outputs = dict(zip(OUTPUTS, raw))
+    outputs["logits"] = _sigmoid(outputs["logits"])
+    outputs["cells"] = _sigmoid(outputs["cells"])
+    return outputs, (h, w)
+
+
+def learned_detect(image: np.ndarray, weights: str | Path | None = None,
+                   head: str | Path | None = None) -> LearnedOutput:
+    """Run the CNN on one image: pixel score map, cell map and image score.
+
+    Parameters
+    ----------
+    image : (H, W) uint8 gray or (H, W, 3) uint8 BGR ndarray
+        Any size of at least 1x1; it is reflect-padded to a multiple of 16 for the net.
+    weights, head : str or Path, optional
+        Another ONNX net with the same outputs and its head's JSON (training tools);
+        default the shipped ones.
+
+    Returns
+    -------
+    LearnedOutput
+
+    Raises
+    ------
+    ValueError
+        If ``image`` is not an 8-bit gray or BGR array.
+    """
+    outputs, (h, w) = run_net(image, weights)
+    params = load_head(None if head is None else str(head))
+    return LearnedOutput(
+        score=outputs["logits"][0, 0, :h, :w],
+        cells=outputs["cells"][0, 0, :-(-h // CELL), :-(-w // CELL)],
+        image_score=head_probability(image_features(outputs, (h, w)), params),
+    )
+
+
+def learned_score_map(image: np.ndarray) -> np.ndarray:
+    """Per-pixel crack/defect probability from the shipped CNN.
+
+    Parameters
+    ----------
+    image : (H, W) uint8 gray or (H, W, 3) uint8 BGR ndarray
+
+    Returns
+    -------
+    (H, W) float32 ndarray in [0, 1]
+
+    See Also
+    --------
+    learned_detect : all outputs, including the cell map and the image score.
+    """
+    outputs, (h, w) = run_net(image)
+    return outputs["logits"][0, 0, :h, :w]
+
+
+def _sigmoid(z: np.ndarray) -> np.ndarray:
+    return (1.0 / (1.0 + np.exp(-z))).astype(np.float32)
