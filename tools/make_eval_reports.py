@@ -4,9 +4,11 @@
 
 For every dataset and detector this runs ``inspect eval DATASET --split test --no-gallery``
 into ``runs/eval/<dataset>-<detector>`` and copies summary.json, index.html and the plots
-(no dataset pixels) to ``reports/eval/<dataset>/<detector>/``, then writes the headline
-table ``reports/eval/README.md``. Results in runs/ are resumed, so a rerun after a code
-change needs ``rm -r runs/eval`` first.
+(no dataset pixels) to ``reports/eval/<dataset>/<detector>/``, runs the dev split too
+(into ``runs/eval/<dataset>-<detector>-dev``, reference numbers only), then writes the
+headline tables ``reports/eval/README.md``. Results in runs/ are resumed (rows are keyed
+by the configuration and, for the learned detector, a hash of the shipped weights), so a
+rerun after a change to a detector's code needs ``rm -r runs/eval`` first.
 """
 
 from __future__ import annotations
@@ -39,6 +41,16 @@ def headline(summaries: dict) -> list[float | None]:
             summaries["magnetic_tile"]["image"]["auroc"]]
 
 
+def evaluate(args, name: str, detector: str, split: str) -> dict:
+    """Run ``inspect eval`` on one split (resuming) and return its summary."""
+    out = Path("runs/eval") / (f"{name}-{detector}" + ("" if split == "test" else f"-{split}"))
+    subprocess.run([sys.executable, "-m", "eyehand.inspect", "eval",
+                    str(args.datasets / name), "--split", split, "--detector", detector,
+                    "--out", str(out), "--workers", str(args.workers), "--no-gallery"],
+                   check=True)
+    return json.loads((out / "summary.json").read_text())
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--datasets", type=Path, default=Path("../shared/datasets"))
@@ -46,21 +58,21 @@ def main() -> int:
     args = parser.parse_args()
     reports = Path("reports/eval")
     results: dict[str, dict] = {}
+    dev: dict[str, dict] = {}
     for detector in DETECTORS:
-        results[detector] = {}
+        results[detector], dev[detector] = {}, {}
         for name in DATASETS:
+            results[detector][name] = evaluate(args, name, detector, "test")
             out = Path("runs/eval") / f"{name}-{detector}"
-            subprocess.run([sys.executable, "-m", "eyehand.inspect", "eval",
-                            str(args.datasets / name), "--split", "test", "--detector",
-                            detector, "--out", str(out), "--workers", str(args.workers),
-                            "--no-gallery"], check=True)
             dest = reports / name / detector
             dest.mkdir(parents=True, exist_ok=True)
             for f in COPY:
                 if (out / f).is_file():
                     shutil.copy2(out / f, dest / f)
-            results[detector][name] = json.loads((out / "summary.json").read_text())
+            # The dev split is reported for reference only: the learned net trained on it.
+            dev[detector][name] = evaluate(args, name, detector, "dev")
     classical, learned = headline(results["classical"]), headline(results["learned"])
+    dev_classical, dev_learned = headline(dev["classical"]), headline(dev["learned"])
     lines = [
         "# Evaluation on the shared crack datasets (held-out test split)",
         "",
@@ -78,6 +90,13 @@ def main() -> int:
     ]
     for (label, metric, floor, target), c, l in zip(ROWS, classical, learned):
         lines.append(f"| {label} | {metric} | {floor:.2f} | {c:.3f} | {l:.3f} | ≥ {target:.2f} |")
+    lines += ["", "The same four metrics on the dev split (the learned detector trained on it, and",
+              "its image head was fitted on magnetic_tile dev, so these are not held-out",
+              "numbers; the classical detector was not tuned on either split):", "",
+              "| set | metric | eyehand classical (dev) | eyehand learned (dev) |",
+              "|---|---|---|---|"]
+    for (label, metric, _, _), c, l in zip(ROWS, dev_classical, dev_learned):
+        lines.append(f"| {label} | {metric} | {c:.3f} | {l:.3f} |")
     lines += ["", "| set | detector | test images | ODS F1 | OIS F1 | AP | ms/image |",
               "|---|---|---|---|---|---|---|"]
     for detector in DETECTORS:
