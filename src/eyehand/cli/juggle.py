@@ -90,7 +90,8 @@ def _sim(args) -> int:
         return _usage(f"--duration must be positive, got {args.duration}")
     try:
         wind = WindConfig(args.wind, speed=args.wind_speed)
-        learn = {"gamma": 0.5, "learn_gate": 0.3, "learn_lateral": True} if args.biased_model else {}
+        # the learning test starts ~10 cm off: a wider gate and clip than the pattern's
+        learn = {"gamma": 0.5, "learn_gate": 0.3, "learn_clip": 0.1} if args.biased_model else {}
         if args.gamma is not None:
             learn["gamma"] = args.gamma
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
@@ -214,7 +215,7 @@ def register(subparsers) -> None:
     p.add_argument("--biased-model", action="store_true",
                    help="planner and filter use C_d +10 %% and ignore the wind estimate; run-to-run "
                         "learning on (γ 0.5) — the learning test")
-    p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0 in the pattern, 0.5 with --biased-model)")
+    p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")
     p = cmd("summarize", _summarize, "pool 'sim --json' result files into one table")
     p.add_argument("files", nargs="+")

@@ -106,20 +106,22 @@ def sim_summary(results: list) -> dict:
 
 
 def learning_curve(result) -> dict:
-    """Per cup, the norm of the tracker-observed (radial, lateral) landing miss of each
-    throw, in order, and the throw from which it stays at the noise floor (median of the
+    """Per learner (cup and ball plane: "A0", "A1", "B0", "B1"), the norm of the
+    tracker-observed (radial, lateral) landing miss of each of its throws, in order, and
+    the throw from which the next five stay within twice the noise floor (median of the
     second half)."""
     out = {}
-    for cup in ("A", "B"):
+    for key in ("A0", "A1", "B0", "B1"):
         e = [math.hypot(f["observed_error"][0], f["observed_error"][1]) for f in result.flights
-             if f["origin"] == "throw" and f["thrower"] == cup and f["observed_error"]]
+             if f["origin"] == "throw" and f["thrower"] == key[0] and f.get("slot", 0) == int(key[1])
+             and f["observed_error"]]
         if len(e) < 4:
-            out[cup] = {"errors_m": e}
+            out[key] = {"errors_m": e}
             continue
         floor = float(np.median(e[len(e) // 2:]))
         band = 2.0 * floor
         conv = next((j for j in range(len(e)) if all(x <= band for x in e[j:j + 5])), None)
-        out[cup] = {"errors_m": e, "noise_floor_m": floor, "converged_at_throw": conv}
+        out[key] = {"errors_m": e, "noise_floor_m": floor, "converged_at_throw": conv}
     return out
 
 

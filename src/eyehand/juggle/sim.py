@@ -119,7 +119,7 @@ class Flight:
 
     def summary(self) -> dict:
         return {"index": self.index, "ball": self.ball, "thrower": self.thrower, "catcher": self.catcher,
-                "t_release": self.t_release, "origin": self.origin, "outcome": self.outcome,
+                "t_release": self.t_release, "origin": self.origin, "slot": self.slot, "outcome": self.outcome,
                 "frames": self.frames, "u": list(self.u) if self.u is not None else None,
                 "observed_error": self.observed_error, "true_error": self.true_error,
                 "ball_hit": self.ball_hit, "swaps": self.swaps, "contact_gap": self.contact_gap,
@@ -142,6 +142,7 @@ class _Axis:
         self.limit = self.act.torque_limit()
         self.pid = PID(design_pid(ident.J_eff, ident.F_v, **PID_DESIGN[cfg.name]), 1e-3, self.limit)
         self.pid.reset(theta0)
+        self.hold_band = 2.0 * 2 * math.pi / cfg.encoder_counts
 
     def step(self, r: float, r_dot: float, r_ddot: float) -> None:
         th, _ = self.est.update(self.plant.register)
@@ -149,6 +150,13 @@ class _Axis:
         ff = self.J * r_ddot + self.Fv * r_dot + (math.copysign(self.Fc, r_dot) if abs(r_dot) > 0.05 else 0.0)
         self.pid.u_max = max(0.1, self.limit - abs(ff))
         u = self.pid.update(r, th, None, r_dot) + ff
+        if r_dot == 0.0 and r_ddot == 0.0 and abs(r - th) < self.hold_band:
+            # holding still within two encoder counts: no torque, static friction holds
+            # the joint. Integral action against stiction on a quantised encoder hunts in
+            # a stick-slip cycle (1 ms rates of 0.1–0.3 rad/s, i.e. the cup jiggling a
+            # seated ball sideways at up to 9 cm/s just before it is thrown).
+            self.pid.i = 0.0
+            u = 0.0
         self.plant.step(self.act.code_for_torque(u))
 
     @property
@@ -276,9 +284,8 @@ class JuggleSim:
         u, J = self.model.solve(self._target(thrower, slot), u_prev[key], wind, iters=3, J=J_prev)
         self._J[key] = J
         u_prev[key] = u
-        # one learned offset per cup: its release bias and the mean wind along its flight
-        # direction are the same for both balls' planes
-        return u + self.r2r.offset_for(thrower), J
+        # one learned offset per cup and plane
+        return u + self.r2r.offset_for(key), J
 
     def _seat(self, cup: str, pan: float, tilt: float) -> np.ndarray:
         phi_v, th_v = virtual_angles(cup, pan, tilt)
@@ -328,6 +335,7 @@ class JuggleSim:
                                             wrap(self._pan(slot) + (0.0 if cup == "A" else math.pi))])
                   for cup in "AB" for slot in (0, 1)}
         flights: list[Flight] = []
+        self.flights = flights
         active: list[Flight] = []
         pending_feeds: list[tuple] = []
         hist = deque(maxlen=int(sim.exposure / dt) + 3)
@@ -578,7 +586,7 @@ class JuggleSim:
                             # correct where the ball lands, leave its flight time free (the
                             # catching cup waits): the least-norm launch change, Ĵ[:2]⁺ e[:2]
                             J, e = J[:2], e[:2]
-                        self.r2r.update(f.thrower, J, e)
+                        self.r2r.update(f"{f.thrower}{f.slot}", J, e)
                     active.remove(f)
             if progress is not None and step % 10000 == 0:
                 progress(t, catches, drops)
