@@ -31,7 +31,7 @@ from eyehand.juggle.planner import (RunToRun, ThrowModel, ThrowTarget, arm_angle
 from eyehand.juggle.plant import AxisPlant
 from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
 from eyehand.juggle.spec import PID_DESIGN
-from eyehand.juggle.tracker import TrackerConfig, detect_balls
+from eyehand.juggle.tracker import TrackerConfig, associate
 from eyehand.juggle.velocity import AlphaBetaVelocity
 from eyehand.juggle.wind import Wind, WindConfig
 
@@ -126,6 +126,27 @@ class Flight:
                 "final_error": self.final_error, "true_landing": self.true_landing,
                 "contact_arm": self.contact_arm,
                 "last_prediction": list(self.predictions[-1][1:2]) + list(self.predictions[-1][2]) if self.predictions else None, "landing_miss": self.landing_miss, "cause": self.cause}
+
+
+def classify_drop(f: Flight, cup_radius: float) -> str:
+    """Why flight ``f`` was dropped, from the world's side (scoring only; first match wins):
+    it touched the other ball; the tracker fed it the other ball's image; the last catch
+    prediction was > 25 mm from where the ball really crossed the cups' sphere; it never
+    touched a cup although the prediction was good (the cup could not get there: pan
+    travel, or a landing outside the cups' reach); it first touched the cup more than the
+    opening radius from the seat (rim); or it touched inside the opening and still left
+    (bounce-out)."""
+    if f.ball_hit:
+        return "ball-ball collision"
+    if f.swaps:
+        return "tracker swap"
+    if f.final_error is not None and f.final_error > 0.025:
+        return "wrong catch point"
+    if f.t_contact is None:
+        return "cup not there" if f.final_error is not None else "no prediction"
+    if f.contact_gap is not None and f.contact_gap > cup_radius:
+        return "rim hit"
+    return "bounce-out"
 
 
 class _Axis:
@@ -550,7 +571,7 @@ class JuggleSim:
                     ok = (np.linalg.norm(np.asarray(p_true) - seat) < 0.045 and np.linalg.norm(v_true) < 1.5)
                     self._score(f, true_k, w_true)
                     if not ok:
-                        f.cause = self._classify(f)
+                        f.cause = classify_drop(f, self.cfg.arm.cup_inner_radius)
                     if ok:
                         f.outcome = "caught"
                         catches += 1
@@ -606,56 +627,8 @@ class JuggleSim:
 
     def _associate(self, img, live) -> dict:
         """Detections for the flights in ``live`` [(flight, predicted (u, v, r))], by flight
-        index. Each flight searches a window round its prediction; every (flight,
-        detection) pair inside the gate competes and the closest pairs win, one detection
-        per flight and one flight per detection. Two balls whose predicted images overlap
-        give one merged blob that fits neither: both coast on the model that frame, and
-        re-acquire (through the gate) once they separate."""
-        if not live:
-            return {}
-        rois = []
-        for _, z in live:
-            half = int(2.5 * z[2] + 18)
-            rois.append((int(z[0]) - half, int(z[1]) - half, 2 * half, 2 * half))
-        dets = detect_balls(img, self.tracker_cfg, camera=self.cam, rois=rois)
-        cands = []
-        for d in dets:
-            zm = (d.centre[0], d.centre[1], d.radius)
-            if any(abs(zm[0] - c[0]) < 1.0 and abs(zm[1] - c[1]) < 1.0 for _, _, _, c in cands):
-                continue  # the same ball found through two overlapping windows
-            for i, (f, _) in enumerate(live):
-                g = f.ekf.gate(zm)
-                if g < 40:
-                    cands.append((g, i, len(cands), zm))
-        blocked = set()
-        for i in range(len(live)):
-            for j in range(i + 1, len(live)):
-                zi, zj = live[i][1], live[j][1]
-                if math.hypot(zi[0] - zj[0], zi[1] - zj[1]) < 1.2 * (zi[2] + zj[2]):
-                    blocked.update((i, j))
-        out, used_f, used_d = {}, set(), set()
-        for g, i, k, zm in sorted(cands, key=lambda c: c[0]):
-            key = (round(zm[0], 3), round(zm[1], 3))
-            if i in used_f or key in used_d or i in blocked:
-                continue
-            used_f.add(i)
-            used_d.add(key)
-            out[live[i][0].index] = zm
-        return out
-
-    def _classify(self, f: Flight) -> str:
-        """Why a flight was dropped, from the world's side (first matching cause wins)."""
-        if f.ball_hit:
-            return "ball-ball collision"
-        if f.swaps:
-            return "tracker swap"
-        if f.final_error is not None and f.final_error > 0.025:
-            return "wrong catch point"
-        if f.t_contact is None:
-            return "cup not there" if f.final_error is not None else "no prediction"
-        if f.contact_gap is not None and f.contact_gap > self.cfg.arm.cup_inner_radius:
-            return "rim hit"
-        return "bounce-out"
+        index (see :func:`eyehand.juggle.tracker.associate`)."""
+        return associate(img, [(f.index, z, f.ekf.gate) for f, z in live], self.tracker_cfg, self.cam)
 
     def _score(self, f: Flight, true_k: float, w_true) -> None:
         """Compare the prediction made ``horizon`` before the true catch with the true

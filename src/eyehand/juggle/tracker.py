@@ -149,6 +149,50 @@ def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: P
     return found[:max_balls]
 
 
+def associate(bgr: np.ndarray, tracks, cfg: TrackerConfig | None = None, *,
+              camera: PinholeCamera | None = None, gate: float = 40.0) -> dict:
+    """Give each tracked ball at most one detection in frame ``bgr``.
+
+    ``tracks`` is a sequence of (key, predicted (u, v, r) px, gate_fn), gate_fn((u, v, r))
+    the squared Mahalanobis distance of a detection from that track's prediction. Each
+    track searches a window round its prediction; every (track, detection) pair inside
+    ``gate`` competes and the closest pairs win, one detection per track and one track per
+    detection, so two balls never share (or swap onto) one blob. Two balls whose predicted
+    images overlap make one merged blob that fits neither: both get nothing that frame
+    (they coast on their flight models) and re-acquire through the gate once apart.
+    Returns {key: (u, v, r)}.
+    """
+    tracks = list(tracks)
+    if not tracks:
+        return {}
+    rois = []
+    for _, z, _ in tracks:
+        half = int(2.5 * z[2] + 18)
+        rois.append((int(z[0]) - half, int(z[1]) - half, 2 * half, 2 * half))
+    dets = detect_balls(bgr, cfg, camera=camera, rois=rois)
+    blocked = set()
+    for i in range(len(tracks)):
+        for j in range(i + 1, len(tracks)):
+            zi, zj = tracks[i][1], tracks[j][1]
+            if math.hypot(zi[0] - zj[0], zi[1] - zj[1]) < 1.2 * (zi[2] + zj[2]):
+                blocked.update((i, j))
+    pairs = []
+    for k, d in enumerate(dets):
+        zm = (d.centre[0], d.centre[1], d.radius)
+        for i, (_, _, gate_fn) in enumerate(tracks):
+            if i not in blocked:
+                g = gate_fn(zm)
+                if g < gate:
+                    pairs.append((g, i, k, zm))
+    out, used_t, used_d = {}, set(), set()
+    for _, i, k, zm in sorted(pairs, key=lambda p: p[0]):
+        if i not in used_t and k not in used_d:
+            used_t.add(i)
+            used_d.add(k)
+            out[tracks[i][0]] = zm
+    return out
+
+
 def calibrate_radius_bias(frames, true_radii, cfg: TrackerConfig | None = None) -> TrackerConfig:
     """Fit the threshold bias r_true = s r + o from frames of single balls of known
     image radius (in the lab: a ball at known heights, the report's reference radius).
