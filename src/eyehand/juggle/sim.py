@@ -628,7 +628,7 @@ class JuggleSim:
     def _associate(self, img, live) -> dict:
         """Detections for the flights in ``live`` [(flight, predicted (u, v, r))], by flight
         index (see :func:`eyehand.juggle.tracker.associate`)."""
-        return associate(img, [(f.index, z, f.ekf.gate) for f, z in live], self.tracker_cfg, self.cam)
+        return associate(img, [(f.index, z, f.ekf.gate) for f, z in live], self.tracker_cfg, camera=self.cam)
 
     def _score(self, f: Flight, true_k: float, w_true) -> None:
         """Compare the prediction made ``horizon`` before the true catch with the true
