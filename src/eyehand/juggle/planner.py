@@ -12,7 +12,11 @@ nominal seat, at height z_t = L sin θ'_c and horizontal radius ρ_t = L cos θ'
 direction φ'_c. The landing error of a throw is measured where the ball comes down
 through z_t: (radial miss, lateral miss, flight-time miss) — linear in the launch, unlike
 the catch angles, which stop changing once a ball lands beyond the cups' reach. The
-launch u = (θ'_r, ω_r, φ'_r) is solved by Newton so that the error is zero.
+launch u = (θ'_r, ω_r, φ'_r) is solved by Newton so that the error is zero. Such a
+throw flies in the vertical plane through the pivot. With the release azimuth fixed
+(``ThrowTarget.phi_release``) the third unknown is instead the pan rate at release, whose
+sideways push lets the ball fly in a plane that misses the pivot: the two balls can then
+fly in parallel planes instead of planes that meet above the pivot.
 
 Run-to-run correction. The model is never exact (drag coefficient, wind, how the ball
 really leaves a cup), so each cup keeps an offset δ added to the model's launch and, after
@@ -39,11 +43,15 @@ def cup_direction(phi: float, theta: float) -> np.ndarray:
     return np.array([math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi), math.sin(theta)])
 
 
-def release_state(u, L: float) -> tuple[np.ndarray, np.ndarray]:
-    """Ball position and velocity at release for launch ``u = (θ'_r, ω_r, φ'_r)``."""
-    th, w, ph = u
+def release_state(u, L: float, phi_release: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Ball position and velocity at release for launch ``u = (θ'_r, ω_r, φ'_r)``, or, with
+    ``phi_release`` given, ``u = (θ'_r, ω_r, ω_pan)``: released at azimuth ``phi_release``
+    while the pan turns at ω_pan, which adds L cos θ'_r ω_pan sideways."""
+    th, w, third = u
+    ph, w_pan = (third, 0.0) if phi_release is None else (phi_release, third)
     p = L * cup_direction(ph, th)
     v = L * w * np.array([-math.sin(th) * math.cos(ph), -math.sin(th) * math.sin(ph), math.cos(th)])
+    v = v + L * math.cos(th) * w_pan * np.array([-math.sin(ph), math.cos(ph), 0.0])
     return p, v
 
 
@@ -72,6 +80,7 @@ class ThrowTarget:
     phi_c: float
     flight_time: float
     radial_offset: float = 0.0  # aim this far beyond (+) or short of (−) the nominal seat, m
+    phi_release: float | None = None  # fixed release azimuth: the launch's third part is the pan rate
 
 
 class ThrowModel:
@@ -89,7 +98,7 @@ class ThrowModel:
                          (c.t - t_release) - target.flight_time])
 
     def error(self, u, target: ThrowTarget, wind=(0.0, 0.0)) -> np.ndarray:
-        p, v = release_state(u, self.L)
+        p, v = release_state(u, self.L, target.phi_release)
         c = predict_plane(0.0, np.concatenate([p, v]), self.L * math.sin(target.theta_c), self.k, self.g,
                           wind, h=0.02, horizon=3.0)
         if c is None:

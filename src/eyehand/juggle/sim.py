@@ -51,6 +51,7 @@ class SimConfig:
     cup_cant_deg: float = 8.0
     separation_deg: float = 7.5
     aim_radial: float = 0.0
+    parallel: bool = True
     exposure: float = 0.008
     latency: float = 0.020
     pixel_noise: float = 2.0
@@ -147,6 +148,28 @@ def classify_drop(f: Flight, cup_radius: float) -> str:
     if f.contact_gap is not None and f.contact_gap > cup_radius:
         return "rim hit"
     return "bounce-out"
+
+
+PAN_SPIN = 0.1  # s over which the pan reaches its release rate before the windup
+
+
+def _pan_profile(throw: dict, t: float):
+    """Virtual pan angle, rate and acceleration of a throw released while panning: rest at
+    ``phi_start`` until PAN_SPIN + D before the release, a constant-acceleration spin-up to
+    ω_pan, constant ω_pan through the windup (so that the pan rate at the release is a
+    settled velocity, not the end of a ramp), then braking with the tilt. None before the
+    spin-up starts."""
+    w_p, D, tau = throw["w_pan"], throw["D_pan"], t - throw["t_rel"]
+    if tau < -D - PAN_SPIN:
+        return None
+    if tau < -D:
+        s = tau + D + PAN_SPIN
+        return throw["phi_start"] + 0.5 * w_p / PAN_SPIN * s * s, w_p * s / PAN_SPIN, w_p / PAN_SPIN
+    if tau < 0:
+        return throw["phi"] + w_p * tau, w_p, 0.0
+    t_dec = throw["t_stop"] - throw["t_rel"]
+    tau = min(tau, t_dec)
+    return throw["phi"] + w_p * tau - 0.5 * w_p / t_dec * tau * tau, w_p - w_p / t_dec * tau, -w_p / t_dec
 
 
 class _Axis:
@@ -295,6 +318,13 @@ class JuggleSim:
 
     def _target(self, thrower: str, slot: int) -> ThrowTarget:
         pan = self._pan(slot)
+        if self.sim.parallel:
+            # ball ``slot`` flies along the vertical plane y = ±L cos θ'_c sin(sep): cup A
+            # meets it with the arm panned ±sep, cup B with ∓sep; the throw is released at
+            # the thrower's azimuth and the pan rate at release steers it along the plane
+            phi_a, phi_b = pan, wrap(math.pi - pan)
+            phi_r, phi_c = (phi_a, phi_b) if thrower == "A" else (phi_b, phi_a)
+            return ThrowTarget(self.catch_theta, phi_c, self.sim.flight_time, self.sim.aim_radial, phi_r)
         return ThrowTarget(self.catch_theta, wrap(pan + (math.pi if thrower == "A" else 0.0)), self.sim.flight_time,
                            self.sim.aim_radial)
 
@@ -339,6 +369,9 @@ class JuggleSim:
         wall0 = _time.perf_counter()
         sim, L, dt = self.sim, self.L, 1e-3
         h, T = sim.throw_interval, sim.flight_time
+        # plan each throw 45 ms after the catch before it (dwell 2h − T), so that the cup
+        # has stopped the ball before it is moved to the throw's pose
+        plan_lead = 2 * h - T - 0.045
         n_steps = int(round(sim.duration / dt))
         tilt0 = self.catch_theta  # cup A starts at its catch pose holding ball 0
         tilt = _Axis(self.cfg.tilt, self.ident.tilt, tilt0)
@@ -353,6 +386,7 @@ class JuggleSim:
         world.place_ball(0, self._seat("A", 0.0, tilt0) + np.array([0, 0, 0.002]))
         t_start = 0.6
         u_prev = {f"{cup}{slot}": np.array([math.radians(10.0), 14.6,
+                                            0.0 if sim.parallel else
                                             wrap(self._pan(slot) + (0.0 if cup == "A" else math.pi))])
                   for cup in "AB" for slot in (0, 1)}
         flights: list[Flight] = []
@@ -395,14 +429,18 @@ class JuggleSim:
             # ---------------------------------------------------------------- schedule
             t_k = t_start + k_next * h
             cup_k = PATTERN[k_next % 4]
-            if throw is None and t >= t_k - 0.235:
+            if throw is None and t >= t_k - plan_lead:
                 # plan throw k from the cup's current pose
                 u, J = self._plan(cup_k, k_next % 2, u_prev)
-                th_r, w_r, ph_r = u
+                th_r, w_r, third = u
                 th_s = th_r - w_r * w_r / (2 * sim.throw_accel)
                 D = 2 * (th_r - th_s) / w_r
+                phi_rel = self._target(cup_k, k_next % 2).phi_release
+                phi, w_pan = (third, 0.0) if phi_rel is None else (phi_rel, third)
                 throw = {"k": k_next, "cup": cup_k, "u": u, "J": J, "t_rel": t_k, "D": D, "th_s": th_s,
-                         "released": False, "t_stop": t_k + w_r / sim.release_decel}
+                         "released": False, "t_stop": t_k + w_r / sim.release_decel,
+                         "phi": phi, "w_pan": w_pan, "D_pan": D, "phi_release": phi_rel,
+                         "phi_start": phi - w_pan * (D + 0.5 * PAN_SPIN)}
             # ---------------------------------------------------------------- references
             if throw is not None and not throw.get("started") and t >= throw["t_rel"] - throw["D"]:
                 # windup from wherever the cup really is (at or below the planned pose)
@@ -412,7 +450,8 @@ class JuggleSim:
                 throw["started"] = True
             if throw is not None and throw.get("started"):
                 cup = throw["cup"]
-                th_r, w_r, ph_r = throw["u"]
+                th_r, w_r = throw["u"][:2]
+                ph_r, w_p = throw["phi"], throw["w_pan"]
                 tau = t - throw["t_rel"]
                 if tau < 0:
                     acc = w_r / throw["D"]
@@ -423,10 +462,14 @@ class JuggleSim:
                 else:
                     thv, wv, av = None, None, None
                 if thv is not None:
-                    pan_a, tilt_a = arm_angles(cup, ph_r, thv)
+                    phv, pwv, pav = _pan_profile(throw, t) if w_p != 0.0 else (ph_r, 0.0, 0.0)
+                    pan_a, tilt_a = arm_angles(cup, phv, thv)
                     sgn = 1.0 if cup == "A" else -1.0
                     ref_tilt.th, ref_tilt.w, ref_tilt.a = tilt_a, sgn * wv, sgn * av
-                    pan_swing.step(pan_a)
+                    if w_p == 0.0:
+                        pan_swing.step(pan_a)
+                    else:
+                        ref_pan.th, ref_pan.w, ref_pan.a = pan_a, pwv, pav
                     if not throw["released"] and tau >= 0:
                         throw["released"] = True
                         throws += 1
@@ -437,7 +480,7 @@ class JuggleSim:
                         f = Flight(len(flights), b if b is not None else -1, cup, catcher, t, "throw",
                                    slot=throw["k"] % 2, u=tuple(float(x) for x in throw["u"]))
                         f.J = throw["J"]
-                        p_r, v_r = release_state(throw["u"], L)
+                        p_r, v_r = release_state(throw["u"], L, throw["phi_release"])
                         f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model, q_accel=sim.q_accel)
                         f.ekf.start(t, p_r, v_r, self.wind_estimate)
                         flights.append(f)
@@ -447,6 +490,8 @@ class JuggleSim:
                             f.outcome = "empty"
                 else:
                     ref_tilt.w = ref_tilt.a = 0.0
+                    if throw["w_pan"] != 0.0:
+                        ref_pan.w = ref_pan.a = 0.0
                     throw = None
                     k_next += 1
             if throw is None or not throw.get("started"):
@@ -461,7 +506,8 @@ class JuggleSim:
                     # so that it is still when the ball leaves
                     # and lower the cup, gently (the ball must not lift off), to the windup
                     # pose from which a constant sim.throw_accel reaches the release
-                    th_r, w_r, ph_r = throw["u"]
+                    th_r, w_r = throw["u"][:2]
+                    ph_r = throw["phi_start"]
                     th_wind = th_r - w_r * w_r / (2 * sim.throw_accel)
                     _, th_now = virtual_angles(throw["cup"], ref_pan.th, ref_tilt.th)
                     target = (None, hold_target[1])
@@ -469,7 +515,11 @@ class JuggleSim:
                         tilt_settle.step(arm_angles(throw["cup"], ph_r, th_wind)[1])
                     else:
                         ref_tilt.w = ref_tilt.a = 0.0
-                    pan_swing.step(arm_angles(throw["cup"], ph_r, 0.0)[0])
+                    spin = _pan_profile(throw, t) if throw["w_pan"] != 0.0 else None
+                    if spin is None:
+                        pan_swing.step(arm_angles(throw["cup"], ph_r, 0.0)[0])
+                    else:
+                        ref_pan.th, ref_pan.w, ref_pan.a = arm_angles(throw["cup"], spin[0], 0.0)[0], spin[1], spin[2]
                 elif catch_for is not None and catch_for.predictions:
                     _, pc_t, pc = catch_for.predictions[-1]
                     if t < pc_t - 0.03:
