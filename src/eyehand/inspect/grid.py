@@ -71,20 +71,25 @@ class Grid:
         out = []
         i0, i1 = self.i_range
         j0, j1 = self.j_range
-        for j in range(j0 - 1, j1 + 1):
-            for i in range(i0 - 1, i1 + 1):
-                lat = np.array([[i + hx, j + hy], [i + 1 - hx, j + hy], [i + 1 - hx, j + 1 - hy], [i + hx, j + 1 - hy]])
-                c = self.to_image(lat)
-                if not np.isfinite(c).all():
-                    continue
-                area = abs(cv2.contourArea(c.astype(np.float32)))
-                if area < 1:
-                    continue
+        jj, ii = np.mgrid[j0 - 1 : j1 + 1, i0 - 1 : i1 + 1]
+        jj, ii = jj.ravel(), ii.ravel()
+        # Every candidate face at once: (cells, 4 corners, 2) image points.
+        lat = np.stack([np.stack([ii + hx, jj + hy], -1), np.stack([ii + 1 - hx, jj + hy], -1),
+                        np.stack([ii + 1 - hx, jj + 1 - hy], -1), np.stack([ii + hx, jj + 1 - hy], -1)], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            corners = self.to_image(lat.reshape(-1, 2)).reshape(-1, 4, 2)
+        for j, i, c in zip(jj, ii, corners):
+            if not np.isfinite(c).all():
+                continue
+            area = abs(cv2.contourArea(c.astype(np.float32)))
+            if area < 1:
+                continue
+            inside = (c[:, 0] >= -0.5) & (c[:, 0] <= W - 0.5) & (c[:, 1] >= -0.5) & (c[:, 1] <= H - 0.5)
+            if not inside.all():
                 inter = cv2.intersectConvexConvex(c.astype(np.float32), frame)[0]
                 if inter / area < min_visible_fraction:
                     continue
-                inside = (c[:, 0] >= -0.5) & (c[:, 0] <= W - 0.5) & (c[:, 1] >= -0.5) & (c[:, 1] <= H - 0.5)
-                out.append((j, i, c, not inside.all()))
+            out.append((int(j), int(i), c, not inside.all()))
         if not out:
             return []
         jmin = min(o[0] for o in out)
@@ -189,14 +194,66 @@ def _intersections(i_lines: dict, j_lines: dict):
     return lat[ok], p[ok, :2] / p[ok, 2:]
 
 
-def _edge_map(small: np.ndarray) -> np.ndarray:
+def _edge_map(small: np.ndarray):
+    """Canny edges of the reduced image, and the gradient (gx, gy) they were found on."""
     # Thresholds from the gradient distribution rather than the intensity median: thin
     # grout on a bright wall has gradients far below the median intensity.
     small = cv2.GaussianBlur(small, (0, 0), 1.0)
     gx = cv2.Sobel(small, cv2.CV_32F, 1, 0)
     gy = cv2.Sobel(small, cv2.CV_32F, 0, 1)
     high = float(max(40.0, np.percentile(cv2.magnitude(gx, gy)[::2, ::2], 93)))
-    return canny(small, low=0.4 * high, high=high)
+    return canny(small, low=0.4 * high, high=high), gx, gy
+
+
+HOUGH_THETA = np.pi / 360
+FAMILY_WINDOW = np.radians(30)  # line-normal spread within one family (perspective, noise)
+
+
+def _hough_by_orientation(edges, gx, gy, threshold):
+    """Hough lines of the two dominant edge orientations, each searched only within
+    ``FAMILY_WINDOW`` of its direction by the pixels whose gradient points that way.
+
+    Each edge pixel votes over 60° of line angles instead of 180°: the same lines as one
+    full transform at about a third of the cost. None when the edges do not show two
+    dominant directions at least 25° apart (then the caller runs the full transform).
+    """
+    pts = cv2.findNonZero(edges)
+    if pts is None:
+        return None
+    xs, ys = pts.reshape(-1, 2).T
+    normal = np.arctan2(gy[ys, xs], gx[ys, xs]) % np.pi  # the gradient is normal to its line
+    hist = np.bincount(np.minimum((normal * (180 / np.pi)).astype(int), 179), minlength=180).astype(float)
+    hist = sum(np.roll(hist, k) for k in range(-2, 3))  # 5-degree circular smoothing
+    peaks = [int(np.argmax(hist))]
+    away = np.abs((np.arange(180) - peaks[0] + 90) % 180 - 90) > 25
+    peaks.append(int(np.argmax(np.where(away, hist, 0))))
+    if hist[peaks[1]] < 0.1 * hist[peaks[0]]:
+        return None
+    centres = np.radians(np.array(peaks) + 0.5)
+    dist = np.abs((normal[:, None] - centres[None, :] + np.pi / 2) % np.pi - np.pi / 2)
+    nearest = np.argmin(dist, axis=1)
+    found = []
+    for f, c in enumerate(centres):
+        pick = (nearest == f) & (dist[:, f] < FAMILY_WINDOW)
+        # A window across theta = 0 / pi is searched in the transposed image, where the
+        # normal angle is pi/2 - theta: one window, away from the ends.
+        flip = not FAMILY_WINDOW <= c <= np.pi - FAMILY_WINDOW
+        sub = np.zeros(edges.shape[::-1] if flip else edges.shape, np.uint8)
+        if flip:
+            sub[xs[pick], ys[pick]] = 255
+            c = np.pi / 2 - c if c < np.pi / 2 else 1.5 * np.pi - c
+        else:
+            sub[ys[pick], xs[pick]] = 255
+        lo = np.floor((c - FAMILY_WINDOW) / HOUGH_THETA) * HOUGH_THETA  # on the full grid
+        hi = np.ceil((c + FAMILY_WINDOW) / HOUGH_THETA) * HOUGH_THETA
+        lines = hough_lines(sub, rho=1.0, theta=HOUGH_THETA, threshold=threshold, min_theta=lo, max_theta=hi, votes=True)
+        if flip:
+            theta = np.pi / 2 - lines[:, 1]
+            lines[:, 0] = np.where(theta < 0, -lines[:, 0], lines[:, 0])
+            lines[:, 1] = np.where(theta < 0, theta + np.pi, theta)
+        found.append(lines)
+    lines = np.concatenate(found)
+    return lines[np.argsort(-lines[:, 2], kind="stable"), :2]
 
 
 def _ridge_map(small: np.ndarray) -> np.ndarray:
@@ -206,15 +263,35 @@ def _ridge_map(small: np.ndarray) -> np.ndarray:
     return (ridge > max(15.0, float(np.percentile(ridge, 93)))).astype(np.uint8) * 255
 
 
-def _coarse(gray: np.ndarray, max_side: int, ridges: bool = False):
+def _coarse(gray: np.ndarray, max_side: int, mode: str = "split"):
+    """First lattice from a reduced image: edges (``mode`` "split": by orientation, see
+    :func:`_hough_by_orientation`; "edges": one full Hough transform) or "ridges"."""
     H, W = gray.shape
     f = min(1.0, max_side / max(H, W))
-    small = cv2.resize(gray, (int(round(W * f)), int(round(H * f))), interpolation=cv2.INTER_AREA) if f < 1 else gray
+    k = int(np.ceil(1 / f))
+    if f < 1 and max(H, W) // k >= 0.75 * max_side:
+        # An integer shrink (a few pixels cropped off the right and bottom to make it
+        # exact) takes OpenCV's fast pixel-area path, several times faster than a
+        # fractional one.
+        f = 1.0 / k
+        small = cv2.resize(gray[: H - H % k, : W - W % k], (W // k, H // k), interpolation=cv2.INTER_AREA)
+    elif f < 1:
+        small = cv2.resize(gray, (int(round(W * f)), int(round(H * f))), interpolation=cv2.INTER_AREA)
+    else:
+        small = gray
     h, w = small.shape
-    # Thresholds from the gradient distribution rather than the intensity median: thin
-    # grout on a bright wall has gradients far below the median intensity.
-    edges = _edge_map(small) if not ridges else _ridge_map(small)
-    lines = hough_lines(edges, rho=1.0, theta=np.pi / 360, threshold=int(0.22 * min(h, w)))
+    threshold = int(0.22 * min(h, w))
+    lines = None
+    if mode == "ridges":
+        edges = _ridge_map(small)
+    else:
+        edges, gx, gy = _edge_map(small)
+        if mode == "split":
+            lines = _hough_by_orientation(edges, gx, gy, threshold)
+            if lines is None:
+                raise GridNotFound("edges show no two dominant directions")
+    if lines is None:
+        lines = hough_lines(edges, rho=1.0, theta=HOUGH_THETA, threshold=threshold)
     if len(lines) > 400:
         lines = lines[:400]
     fam = _families(lines)
@@ -258,9 +335,9 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
     n = q - p
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     offs = np.arange(-half_len, half_len + 1e-9, step_px)
-    pts = p[:, None, :] + offs[None, :, None] * n[:, None, :]
-    mx = pts[..., 0].astype(np.float32)
-    my = pts[..., 1].astype(np.float32)
+    # x and y apart: an (N, S, 2) broadcast with a length-2 inner axis is several times slower.
+    mx = (p[:, 0:1] + offs[None, :] * n[:, 0:1]).astype(np.float32)
+    my = (p[:, 1:2] + offs[None, :] * n[:, 1:2]).astype(np.float32)
     prof = cv2.remap(gray_f32, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
     return p, n, prof, offs
 
@@ -284,15 +361,12 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     """Left/right half-contrast crossings of the grout band in each profile (sub-pixel)."""
     Q = sign * prof
     S = Q.shape[1]
-    outer = np.r_[0 : S // 6, S - S // 6 : S]
-    ends = Q[:, outer]
-    tile_level = np.median(ends, axis=1)
-    partial = np.isnan(tile_level)  # profiles that run off the image: median of the rest
-    if partial.any():
-        tile_level[partial] = _nanmedian_rows(ends[partial])
+    ends = np.concatenate([Q[:, : S // 6], Q[:, S - S // 6 :]], axis=1)
+    # Profiles that run off the image (NaN there): the median of the rest.
+    tile_level = _nanmedian_rows(ends)
     c0, c1 = S // 3, S - S // 3
     core = Q[:, c0:c1]
-    kpk = np.nanargmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0
+    kpk = np.argmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0
     peak = Q[np.arange(len(Q)), kpk]
     half = 0.5 * (tile_level + peak)
     idx = np.arange(S)[None, :]
@@ -359,13 +433,13 @@ def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
         With the reason, when no lattice of grout lines is found.
     """
     Himg, Wimg = gray.shape
-    try:
-        return _fit(gray, _coarse(gray, max_side), Wimg, Himg)
-    except GridNotFound as first:
+    errors = []
+    for mode in ("split", "edges", "ridges"):  # fastest first; the others when it fails
         try:
-            return _fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg)
-        except GridNotFound:
-            raise first from None
+            return _fit(gray, _coarse(gray, max_side, mode), Wimg, Himg)
+        except GridNotFound as exc:
+            errors.append(exc)
+    raise errors[1] from None  # why the full edge transform failed says the most
 
 
 def _fit(gray, coarse, Wimg, Himg) -> Grid:
@@ -391,6 +465,7 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     for per_cell in (2, 5):  # a quick pass to settle H, then the measuring pass
         refined = {0: {}, 1: {}}
         halfw = {0: [], 1: []}
+        lattice_from_image = np.linalg.inv(H)
         for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
             # One line beyond each end too: Hough may have missed a short outer line.
             for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
@@ -414,8 +489,8 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
                     continue
                 refined[axis][k] = line
                 # Grout width in lattice units, from the two edge points of each profile.
-                e_l = _apply(np.linalg.inv(H), p[ok] + sl[ok, None] * n[ok])
-                e_r = _apply(np.linalg.inv(H), p[ok] + sr[ok, None] * n[ok])
+                e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
+                e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
                 halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
         if len(refined[0]) < 2 or len(refined[1]) < 2:
             raise GridNotFound("grout lines could not be measured along their length")

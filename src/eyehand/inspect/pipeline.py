@@ -7,6 +7,7 @@ in a process pool or on a Dask worker.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import asdict, dataclass, replace
 
@@ -68,11 +69,19 @@ def _rectify(image: np.ndarray, corners: np.ndarray, size: tuple[int, int], part
     crop = cv2.warpPerspective(image, image_from_crop, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
     valid = None
     if partial:
-        u, v = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-        p = cv2.perspectiveTransform(np.stack([u.ravel(), v.ravel()], 1)[None], image_from_crop)[0]
-        H, W = image.shape[:2]
-        valid = ((p[:, 0] >= 0) & (p[:, 0] <= W - 1) & (p[:, 1] >= 0) & (p[:, 1] <= H - 1)).reshape(h, w)
+        # Warping an all-255 image with a zero border gives 255 exactly where every pixel
+        # the interpolation reads is inside the image (to OpenCV's 1/32 px weight step).
+        inside = cv2.warpPerspective(_all_255(image.shape[:2]), image_from_crop, (w, h), flags=flags,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        valid = inside == 255
     return crop, valid, image_from_crop
+
+
+@functools.lru_cache(maxsize=2)
+def _all_255(shape: tuple[int, int]) -> np.ndarray:
+    a = np.full(shape, 255, np.uint8)
+    a.flags.writeable = False
+    return a
 
 
 def _paste_back(mask_full: np.ndarray, m: np.ndarray, image_from_crop: np.ndarray, corners: np.ndarray) -> None:
