@@ -164,8 +164,9 @@ def head_probability(features: np.ndarray, head: dict) -> float:
 
 
 def run_net(image: np.ndarray, weights: str | Path | None = None,
+            outputs: tuple[str, ...] = OUTPUTS,
             ) -> tuple[dict[str, np.ndarray], tuple[int, int]]:
-    """Raw outputs of the net (maps as probabilities, padded) and the unpadded size.
+    """Raw ``outputs`` of the net (maps as probabilities, padded) and the unpadded size.
 
     Raises
     ------
@@ -184,11 +185,12 @@ def run_net(image: np.ndarray, weights: str | Path | None = None,
     with _lock:
         net = load_net(None if weights is None else str(weights))
         net.setInput(blob)
-        raw = net.forward(list(OUTPUTS))
-    outputs = dict(zip(OUTPUTS, raw))
-    outputs["logits"] = _sigmoid(outputs["logits"])
-    outputs["cells"] = _sigmoid(outputs["cells"])
-    return outputs, (h, w)
+        raw = net.forward(list(outputs))
+    named = dict(zip(outputs, raw))
+    for name in ("logits", "cells"):
+        if name in named:
+            named[name] = _sigmoid(named[name])
+    return named, (h, w)
 
 
 def learned_detect(image: np.ndarray, weights: str | Path | None = None,
@@ -236,7 +238,8 @@ def learned_score_map(image: np.ndarray) -> np.ndarray:
     --------
     learned_detect : all outputs, including the cell map and the image score.
     """
-    outputs, (h, w) = run_net(image)
+    # Only the pixel head is needed here; the pooled features are not copied out.
+    outputs, (h, w) = run_net(image, outputs=("logits",))
     return outputs["logits"][0, 0, :h, :w]
 
 
