@@ -474,8 +474,8 @@ class JuggleSim:
                         throw["released"] = True
                         throws += 1
                         b = throw["k"] % 2 if throw["k"] % 2 < sim.balls else None
-                        if b is not None and b in parked:
-                            b = None
+                        if b is not None and (b in parked or any(g.ball == b for g in active if g.outcome == "flying")):
+                            b = None  # that ball is with the helper or still in the air: the cup is empty
                         catcher = "B" if cup == "A" else "A"
                         f = Flight(len(flights), b if b is not None else -1, cup, catcher, t, "throw",
                                    slot=throw["k"] % 2, u=tuple(float(x) for x in throw["u"]))
