@@ -2,7 +2,8 @@
 
     python bench/eval_detectors.py [--repeats 20]
 
-Detectors: eyehand's learned CNN (cv2.dnn), eyehand's classical path
+Detectors: eyehand's learned CNN (cv2.dnn; the pixel map alone, and with the cell map and
+image-level head as ``inspect eval`` runs it), eyehand's classical path
 (eyehand.inspect.cracks, when installed) and scikit-image's Frangi filter as the peer
 (the classical floor in ../shared/datasets/README.md is Frangi + Otsu). The input is a
 synthetic 512x512 surface with a crack, so no dataset is needed.
@@ -45,9 +46,12 @@ def main() -> None:
     args = parser.parse_args()
     cv2.setNumThreads(1)
     image = surface()
-    from eyehand.inspect.learned import learned_score_map
+    from eyehand.inspect.learned import learned_detect, learned_score_map
 
-    runs = {"eyehand learned (cv2.dnn)": learned_score_map}
+    # learned_detect is what `inspect eval --detector learned` runs: pixel map, cell map
+    # and the image-level head over the pooled features.
+    runs = {"eyehand learned (cv2.dnn)": learned_score_map,
+            "eyehand learned_detect (+head)": learned_detect}
     try:
         from eyehand.inspect.cracks import crack_score_map
 
@@ -60,7 +64,7 @@ def main() -> None:
     results = {name: time_ms(fn, image, args.repeats) for name, fn in runs.items()}
     peer = results["skimage frangi (peer)"][0]
     for name, (med, low) in results.items():
-        print(f"{name:28s} median {med:8.1f} ms  min {low:8.1f} ms   "
+        print(f"{name:31s} median {med:8.1f} ms  min {low:8.1f} ms   "
               f"median ratio to frangi {med / peer:5.2f}")
     print(json.dumps({"ms_per_512x512_median_min": results,
                       "opencv_threads": cv2.getNumThreads(),
