@@ -63,6 +63,7 @@ def test_perfect_detector_scores_one(tmp_path):
     assert s["image"]["confusion"] == [[3, 0], [0, 6]]
     assert s["per_class"]["Free"]["flag_rate"] == 0.0
     assert s["errors"] == [] and s["n_evaluated"] == 9
+    assert s["image_score"] == "maximum of the score map, 10 px inside the edges"
     index = write_report(s, tmp_path / "out")
     assert index.is_file() and (tmp_path / "out" / "pr_curve.png").is_file()
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["n_images"] == 9

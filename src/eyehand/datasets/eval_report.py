@@ -172,6 +172,7 @@ def _html(summary: dict, plots: list[str], gallery: dict | None) -> str:
         if problems else "<p>none</p>"))
     meta = [["eyehand version", summary["eyehand_version"]],
             ["config", json.dumps({k: v for k, v in cfg.items() if k != "thresholds"})],
+            ["image score", summary.get("image_score")],
             ["dataset file hash (sha256)", summary["dataset"]["file_hash"]]]
     meta += [[k, v] for k, v in summary["timing"].items()]
     parts.append("<h2>Run metadata</h2>" + _table(meta, ["item", "value"]))

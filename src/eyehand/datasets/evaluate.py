@@ -385,6 +385,20 @@ def _pixel_block(results: list[ImageResult], threshold_index: int) -> dict:
     }
 
 
+def _image_score_source(config: EvalConfig) -> str:
+    """What the image score of ``config``'s detector is, for the report."""
+    if config.detector == "learned":
+        from eyehand.inspect.learned import weights_id
+
+        return ("image-level head of the learned detector (logistic regression over the "
+                f"net's pooled features; weights {weights_id()})")
+    where = (f", {config.image_score_border} px inside the edges"
+             if config.image_score_border else "")
+    what = ("maximum" if config.image_score_quantile >= 1.0
+            else f"{config.image_score_quantile:g} quantile")
+    return f"{what} of the score map{where}"
+
+
 def summarize(results: list[ImageResult], dataset: FolderDataset, config: EvalConfig, *,
               wall_seconds: float | None = None, engine: dict | None = None) -> dict:
     """Reduce per-image rows to the summary written to ``summary.json``.
@@ -403,6 +417,7 @@ def summarize(results: list[ImageResult], dataset: FolderDataset, config: EvalCo
         "eyehand_version": __version__,
         "config": config.to_dict(),
         "config_key": config.key(),
+        "image_score": _image_score_source(config),
         "dataset": {**dataset.to_dict(),
                     "file_hash": dataset_hash(dataset, {r.stem for r in results})},
         "n_images": len(results),
