@@ -119,7 +119,7 @@ def test_learned_detector_scores_images_with_its_image_head(tmp_path):
 
 
 def test_learned_config_key_covers_the_weights(monkeypatch):
-    import eyehand.inspect.learned as learned
+    from eyehand.inspect import learned
 
     cfg = EvalConfig(detector="learned")
     before = cfg.key()
