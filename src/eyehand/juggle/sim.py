@@ -303,7 +303,9 @@ class JuggleSim:
         self.tracker_cfg = TrackerConfig()
         self.k_model = self.cfg.ball.k * sim.model_cd_scale
         self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
-        self.r2r = RunToRun(sim.gamma)
+        # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of
+        # pan (radial planes) or 0.2 rad/s of pan rate (parallel planes): ~1.5 and ~5 cm sideways
+        self.r2r = RunToRun(sim.gamma, max_step=(0.02, 0.5, 0.2 if sim.parallel else 0.05))
         self.wind_estimate = np.zeros(2)
         self.catch_theta = math.radians(sim.catch_tilt_deg)
         self._J: dict = {}
