@@ -8,9 +8,9 @@ import pytest
 
 from eyehand.datasets.balls import BallRenderer, make_background, overhead_camera
 from eyehand.juggle.config import JugglerConfig
-from eyehand.juggle.estimator import FlightEKF
-from eyehand.juggle.planner import RunToRun
-from eyehand.juggle.sim import Flight, _Axis, classify_drop
+from eyehand.juggle.estimator import FlightEKF, predict_plane, rk4_step
+from eyehand.juggle.planner import RunToRun, ThrowModel, ThrowTarget, release_state
+from eyehand.juggle.sim import PAN_SPIN, Flight, _Axis, _pan_profile, classify_drop
 from eyehand.juggle.sim_world import JugglerWorld
 from eyehand.juggle.tracker import TrackerConfig, associate
 from eyehand.juggle.identify import AxisIdentification, Identification
@@ -130,3 +130,51 @@ def test_classify_drop_order():
     assert classify_drop(f, 0.05) == "tracker swap"
     f.ball_hit = True
     assert classify_drop(f, 0.05) == "ball-ball collision"
+
+
+def test_release_with_pan_rate_adds_sideways_speed():
+    th, w, w_pan, phi = 0.2, 14.0, 0.3, 0.1
+    p, v = release_state((th, w, w_pan), 0.3, phi_release=phi)
+    p0, v0 = release_state((th, w, phi), 0.3)
+    np.testing.assert_allclose(p, p0)
+    side = np.array([-math.sin(phi), math.cos(phi), 0.0])
+    # the pan moves the cup centre sideways at L cos θ ω_pan
+    assert (v - v0) @ side == pytest.approx(0.3 * math.cos(th) * w_pan)
+    np.testing.assert_allclose(v - v0, ((v - v0) @ side) * side, atol=1e-15)
+
+
+def test_parallel_plane_throw_keeps_its_side():
+    # cup A, arm panned +7.5°, throws to cup B panned −7.5°: both at y = +L cos θ sin 7.5°
+    L, sep, th_c = 0.3, math.radians(7.5), math.radians(-12)
+    m = ThrowModel(L, CFG.ball.k)
+    tgt = ThrowTarget(th_c, math.pi - sep, 0.86, 0.0, phi_release=sep)
+    u, _ = m.solve(tgt, [math.radians(10), 14.6, 0.0], iters=12)
+    assert np.max(np.abs(m.error(u, tgt))) < 1e-6
+    p, v = release_state(u, L, tgt.phi_release)
+    c = predict_plane(0.0, np.concatenate([p, v]), L * math.sin(th_c), m.k)
+    # it lands on the catching cup's seat line, y = L cos θ_c sin(sep) ...
+    assert c.p[1] == pytest.approx(L * math.cos(th_c) * math.sin(sep), abs=1e-6)
+    # ... and all along the flight it stays within L sin(sep) |cos θ_r − cos θ_c| (the two
+    # seats' offset, ~1 mm) of that line; a throw in the plane through the pivot would
+    # cross 2 L sin(sep) = 78 mm sideways, through the other ball's plane
+    s_, ys = tuple(np.concatenate([p, v])), []
+    while s_[2] > L * math.sin(th_c):
+        s_ = rk4_step(s_, 1e-3, m.k, 9.81, 0.0, 0.0)
+        ys.append(s_[1])
+    band = L * math.sin(sep) * abs(math.cos(u[0]) - math.cos(th_c))
+    assert np.max(np.abs(np.asarray(ys) - c.p[1])) <= band + 1e-4
+
+
+def test_pan_profile_is_continuous_and_releases_at_the_pan_rate():
+    throw = {"w_pan": 0.3, "D_pan": 0.04, "t_rel": 1.0, "t_stop": 1.03, "phi": 0.13,
+             "phi_start": 0.13 - 0.3 * (0.04 + 0.5 * PAN_SPIN)}
+    assert _pan_profile(throw, 1.0 - 0.04 - PAN_SPIN - 1e-3) is None
+    ts = np.arange(1.0 - 0.04 - PAN_SPIN, 1.03, 1e-4)
+    prof = np.array([_pan_profile(throw, t) for t in ts])
+    assert prof[0, 0] == pytest.approx(throw["phi_start"]) and prof[0, 1] == pytest.approx(0.0, abs=1e-9)
+    # angle and rate continuous (steps bounded by rate·dt and accel·dt)
+    assert np.max(np.abs(np.diff(prof[:, 0]))) < 0.31 * 1e-4 + 1e-12
+    assert np.max(np.abs(np.diff(prof[:, 1]))) < 10.01 * 1e-4 + 1e-12
+    at_release = _pan_profile(throw, 1.0)
+    assert at_release[0] == pytest.approx(0.13) and at_release[1] == pytest.approx(0.3)
+    assert _pan_profile(throw, 1.03)[1] == pytest.approx(0.0, abs=1e-12)

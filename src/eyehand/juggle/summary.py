@@ -47,8 +47,14 @@ def summarize_runs(paths) -> tuple[dict, str]:
         {"file": n, "seed": d["seed"], "duration": d["config"]["duration"], "wind": d["config"]["wind"]["kind"],
          "catches": d["catches"], "drops": d["drops"], "throws": d["throws"], "feeds": d["feeds"],
          "longest_run": d["longest_run"], "wall_time_s": d["wall_time_s"],
-         "prediction_error_m": d["prediction_error_m"], "prediction_time_error_s": d["prediction_time_error_s"]}
+         "prediction_error_m": d["prediction_error_m"], "prediction_time_error_s": d["prediction_time_error_s"],
+         "drop_causes": d.get("drop_causes", {})}
         for n, d in runs], "pooled_prediction_error_m": st(pe), "pooled_prediction_time_error_s": st(te)}
+    causes: dict = {}
+    for r in summary["runs"]:
+        for k, v in r["drop_causes"].items():
+            causes[k] = causes.get(k, 0) + v
+    summary["pooled_drop_causes"] = dict(sorted(causes.items(), key=lambda kv: -kv[1]))
     lines = ["| run | seed | sim s | wind | catches | drops | longest run | throws | pred. err median / p95 (mm) | time err median / p95 (ms) | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["runs"]:
@@ -57,6 +63,9 @@ def summarize_runs(paths) -> tuple[dict, str]:
         tm = f"{1000 * t['median']:.1f} / {1000 * t['p95']:.1f}" if t.get("n") else "–"
         lines.append(f"| {r['file']} | {r['seed']} | {r['duration']:g} | {r['wind']} | {r['catches']} | {r['drops']} | "
                      f"{r['longest_run']} | {r['throws']} | {pm} | {tm} | {r['wall_time_s']:.0f} |")
+    if causes:
+        lines += ["", "Drop causes, all runs (world-side classification, `juggle.sim.classify_drop`): "
+                  + ", ".join(f"{k} {v}" for k, v in summary["pooled_drop_causes"].items()) + "."]
     P, T = summary["pooled_prediction_error_m"], summary["pooled_prediction_time_error_s"]
     if P.get("n"):
         lines += ["", f"Pooled catch-point prediction at the 300 ms horizon over {P['n']} scored flights: "
