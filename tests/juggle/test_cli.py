@@ -45,6 +45,12 @@ def test_summarize_pools_runs(tmp_path, capsys):
     assert main(["juggle", "summarize", str(tmp_path / "a.json"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["pooled_prediction_error_m"] == {"n": 2, "median": 0.02, "p95": pytest.approx(0.029)}
+    # drop causes add up over runs, most frequent first
+    (tmp_path / "b.json").write_text(json.dumps({**run, "seed": 4, "drop_causes": {"rim hit": 2, "bounce-out": 3}}))
+    (tmp_path / "a.json").write_text(json.dumps({**run, "drop_causes": {"rim hit": 2}}))
+    assert main(["juggle", "summarize", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out["pooled_drop_causes"].items()) == [("rim hit", 4), ("bounce-out", 3)]
     (tmp_path / "bad.json").write_text("{}")
     assert main(["juggle", "summarize", str(tmp_path / "bad.json")]) == 2
     assert "bad.json" in capsys.readouterr().err
