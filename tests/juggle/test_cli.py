@@ -70,3 +70,19 @@ def test_summarize_compact_keeps_the_scored_errors(tmp_path, capsys):
     assert "flights" not in d and d["true_errors"] == [[0.004, 0.001]] and d["outcomes"]["caught"] == 1
     assert main(["juggle", "summarize", str(f), "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == first
+
+
+def test_summarize_plots_each_run(tmp_path, capsys):
+    fl = [{"true_error": [0.004, 0.001], "outcome": "caught", "origin": "throw", "thrower": "A",
+           "t_release": 1.0, "observed_error": [0.01, -0.02, 0.0]}]
+    run = {"seed": 0, "config": {"duration": 1.0, "wind": {"kind": "none"}}, "catches": 1, "drops": 0,
+           "throws": 1, "feeds": 0, "longest_run": 1, "wall_time_s": 1.0,
+           "prediction_error_m": {"n": 1, "median": 0.004, "p95": 0.004},
+           "prediction_time_error_s": {"n": 1, "median": 0.001, "p95": 0.001}, "flights": fl}
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps(run))
+    assert main(["juggle", "summarize", str(f), "--plots", str(tmp_path / "p"), "--compact"]) == 0
+    assert (tmp_path / "p" / "r.png").stat().st_size > 1000
+    # once compacted there is no flight log left to plot: a usage error, not a traceback
+    assert main(["juggle", "summarize", str(f), "--plots", str(tmp_path / "p")]) == 2
+    assert "per-flight log" in capsys.readouterr().err

@@ -172,6 +172,17 @@ def _summarize(args) -> int:
         summary, md = summarize_runs(args.files)
     except ValueError as e:
         return _usage(str(e))
+    if args.plots:
+        from types import SimpleNamespace
+
+        from eyehand.juggle.report import sim_plots
+
+        Path(args.plots).mkdir(parents=True, exist_ok=True)
+        for f in args.files:
+            d = json.loads(Path(f).read_text())
+            if "flights" not in d:
+                return _usage(f"{f}: no per-flight log to plot (was it written with --compact?)")
+            sim_plots(SimpleNamespace(**d), Path(args.plots) / (Path(f).stem + ".png"))
     if args.compact:
         for f in args.files:
             d = json.loads(Path(f).read_text())
@@ -222,6 +233,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", help="write markdown here (and .json beside it)")
     p.add_argument("--compact", action="store_true",
                    help="rewrite the inputs without their per-flight logs (keeps the scored errors)")
+    p.add_argument("--plots", metavar="DIR", help="write each run's prediction-error and landing-miss PNG here")
     p = cmd("report", _report, "regenerate reports/juggle (identification, spec table, flight, tracker, sims)")
     p.add_argument("--out", default="reports/juggle")
     p.add_argument("--seeds", type=int, default=10, help="gusty-wind simulation seeds (0 to skip)")
