@@ -102,7 +102,8 @@ def sim_summary(results: list) -> dict:
     return {"seeds": [r.seed for r in results], "catches": [r.catches for r in results],
             "drops": [r.drops for r in results], "longest_run": [r.longest_run for r in results],
             "throws": [r.throws for r in results], "wall_time_s": [r.wall_time_s for r in results],
-            "prediction_error_m": st(pe), "prediction_time_error_s": st(te)}
+            "prediction_error_m": st(pe), "prediction_time_error_s": st(te),
+            "drop_causes": [r.drop_causes for r in results]}
 
 
 def learning_curve(result) -> dict:
