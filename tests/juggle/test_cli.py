@@ -86,3 +86,17 @@ def test_summarize_plots_each_run(tmp_path, capsys):
     # once compacted there is no flight log left to plot: a usage error, not a traceback
     assert main(["juggle", "summarize", str(f), "--plots", str(tmp_path / "p")]) == 2
     assert "per-flight log" in capsys.readouterr().err
+
+
+def test_summarize_prints_the_learning_table(tmp_path, capsys):
+    run = {"seed": 0, "config": {"duration": 1.0, "wind": {"kind": "steady"}}, "catches": 1, "drops": 0,
+           "throws": 1, "feeds": 0, "longest_run": 1, "wall_time_s": 1.0,
+           "prediction_error_m": {"n": 0}, "prediction_time_error_s": {"n": 0},
+           "learning": {"A0": {"errors_m": [0.1, 0.05, 0.012], "noise_floor_m": 0.01, "converged_at_throw": 1},
+                        "B1": {"errors_m": []}}}
+    f = tmp_path / "biased.json"
+    f.write_text(json.dumps(run))
+    assert main(["juggle", "summarize", str(f)]) == 0
+    out = capsys.readouterr().out
+    # misses in mm, and the 1-based throw from which it stays near the floor
+    assert "| A0 | 100, 50, 12 | 10 | 2 |" in out and "| B1 |" not in out

@@ -63,6 +63,18 @@ def summarize_runs(paths) -> tuple[dict, str]:
         tm = f"{1000 * t['median']:.1f} / {1000 * t['p95']:.1f}" if t.get("n") else "–"
         lines.append(f"| {r['file']} | {r['seed']} | {r['duration']:g} | {r['wind']} | {r['catches']} | {r['drops']} | "
                      f"{r['longest_run']} | {r['throws']} | {pm} | {tm} | {r['wall_time_s']:.0f} |")
+    for n, d in runs:
+        learn = d.get("learning") or {}
+        rows = [(k, v) for k, v in learn.items() if v.get("errors_m")]
+        if rows:
+            lines += ["", f"Run-to-run learning in {n} (tracker-observed landing miss per throw of each "
+                      "cup and ball plane, mm; noise floor = median of the second half):", "",
+                      "| learner | first 8 throws | noise floor | within 2× floor from throw |", "|---|---|---|---|"]
+            for k, v in rows:
+                first = ", ".join(f"{1000 * e:.0f}" for e in v["errors_m"][:8])
+                floor = f"{1000 * v['noise_floor_m']:.0f}" if "noise_floor_m" in v else "–"
+                conv = v.get("converged_at_throw")
+                lines.append(f"| {k} | {first} | {floor} | {'–' if conv is None else conv + 1} |")
     if causes:
         lines += ["", "Drop causes, all runs (world-side classification, `juggle.sim.classify_drop`): "
                   + ", ".join(f"{k} {v}" for k, v in summary["pooled_drop_causes"].items()) + "."]
