@@ -3,7 +3,8 @@
     python bench/inspect_speed.py            # writes reports/inspect/bench.md
 
 1. In-process time of ``inspect_path`` on a 4000x3000 JPEG of a 10x8-tile wall against
-   ``cv2.imread`` of the same file (median of interleaved repeats), and their ratio.
+   ``cv2.imread`` of the same file (median of interleaved repeats), and their ratio, in
+   wall-clock and in CPU time (the fair one when other jobs share the machine).
 2. Images per second of ``inspect run --workers 1`` and ``--workers 2`` on 100 generated
    1024x768 wall photos (whole command, writing every output).
 """
@@ -11,6 +12,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -33,20 +35,33 @@ def big_wall(path: Path) -> None:
     path.write_bytes(wall.jpeg_bytes)
 
 
+def _timed(fn, clock):
+    t = clock()
+    out = fn()
+    return out, clock() - t
+
+
 def time_decode_vs_inspect(path: Path, repeats: int) -> dict:
+    """Median wall-clock and CPU time of each, interleaved.
+
+    On a machine shared with other jobs the wall clock also counts time spent waiting for
+    a core, which falls unevenly on the longer call; the CPU time of this one-threaded
+    process does not, and on an idle machine the two agree.
+    """
     inspect_path(path)  # warm-up: imports, first-call allocations
     cv2.imread(str(path))
-    t_read, t_insp = [], []
+    times = {(what, clock): [] for what in ("imread", "inspect") for clock in ("wall", "cpu")}
     for _ in range(repeats):
-        t = time.perf_counter()
-        cv2.imread(str(path))
-        t_read.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        r = inspect_path(path)
-        t_insp.append(time.perf_counter() - t)
+        for name, clock in (("wall", time.perf_counter), ("cpu", time.process_time)):
+            times["imread", name].append(_timed(lambda: cv2.imread(str(path)), clock)[1])
+            r, dt = _timed(lambda: inspect_path(path), clock)
+            times["inspect", name].append(dt)
+    med = {k: 1e3 * statistics.median(v) for k, v in times.items()}
     grid = r.grid
-    return {"imread_ms": 1e3 * statistics.median(t_read), "inspect_ms": 1e3 * statistics.median(t_insp),
-            "ratio": statistics.median(t_insp) / statistics.median(t_read), "grid": f"{grid['rows']}x{grid['cols']}"}
+    return {"imread_ms": med["imread", "wall"], "inspect_ms": med["inspect", "wall"],
+            "ratio": med["inspect", "wall"] / med["imread", "wall"],
+            "imread_cpu_ms": med["imread", "cpu"], "inspect_cpu_ms": med["inspect", "cpu"],
+            "cpu_ratio": med["inspect", "cpu"] / med["imread", "cpu"], "grid": f"{grid['rows']}x{grid['cols']}"}
 
 
 def throughput(folder: Path, workers: int, n: int) -> float:
@@ -63,6 +78,7 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=100)
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)  # one core for both sides
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         big = tmp / "wall_4000x3000.jpg"
@@ -74,11 +90,15 @@ def main(argv=None):
             (walls / f"wall_{k:03d}.jpg").write_bytes(generate_wall(20000 + k, image_size=(1024, 768)).jpeg_bytes)
         ips1 = throughput(walls, 1, args.n)
         ips2 = throughput(walls, 2, args.n)
+    load = os.getloadavg()[0]
     text = (
-        "# `inspect` speed\n\nRegenerate: `python bench/inspect_speed.py` (one core for OpenCV in-process).\n\n"
-        f"| 4000x3000 JPEG, 10x8-tile wall (found {d['grid']}) | ms |\n|---|---|\n"
-        f"| `cv2.imread` | {d['imread_ms']:.1f} |\n| `eyehand.inspect.inspect_path` | {d['inspect_ms']:.1f} |\n"
-        f"| ratio inspect / imread (target <= 3) | **{d['ratio']:.2f}** |\n\n"
+        "# `inspect` speed\n\nRegenerate: `python bench/inspect_speed.py` (one core for OpenCV in-process).\n"
+        f"Load average during the run: {load_before:.1f} at the start, {load:.1f} at the end "
+        f"(on {os.cpu_count()} cores; other jobs shared the machine when it was above 1).\n\n"
+        f"| 4000x3000 JPEG, 10x8-tile wall (found {d['grid']}) | wall-clock ms | CPU ms |\n|---|---|---|\n"
+        f"| `cv2.imread` | {d['imread_ms']:.1f} | {d['imread_cpu_ms']:.1f} |\n"
+        f"| `eyehand.inspect.inspect_path` | {d['inspect_ms']:.1f} | {d['inspect_cpu_ms']:.1f} |\n"
+        f"| ratio inspect / imread (target <= 3) | **{d['ratio']:.2f}** | **{d['cpu_ratio']:.2f}** |\n\n"
         f"| `inspect run` on {args.n} 1024x768 walls | images/s |\n|---|---|\n"
         f"| `--workers 1` | {ips1:.2f} |\n| `--workers 2` | {ips2:.2f} |\n| speed-up | {ips2 / ips1:.2f}x |\n"
     )
