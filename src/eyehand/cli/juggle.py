@@ -153,7 +153,7 @@ def _report(args) -> int:
     for seed in range(args.seeds):
         cfg = SimConfig(duration=args.duration, wind=WindConfig("gusty", speed=0.5))
         res = JuggleSim(cfg, seed=seed, ident=ident).run()
-        sim_plots(res, out / "sim" / f"gusty_seed{seed}.png")
+        sim_plots(res, out / "sim" / f"gusty_{args.duration:g}s_seed{seed}.png")
         d = res.to_dict()
         d["learning"] = learning_curve(res)
         (out / "sim" / f"gusty_{args.duration:g}s_seed{seed}.json").write_text(json.dumps(d, default=float))
