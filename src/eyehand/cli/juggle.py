@@ -116,7 +116,9 @@ def _sim(args) -> int:
             f"{res.catches} catches, {res.drops} drops, longest run {res.longest_run}, {res.throws} throws; "
             f"catch prediction at {cfg.horizon * 1000:.0f} ms: median {1000 * pe.get('median', math.nan):.1f} mm / "
             f"p95 {1000 * pe.get('p95', math.nan):.1f} mm, time median {1000 * te.get('median', math.nan):.1f} ms / "
-            f"p95 {1000 * te.get('p95', math.nan):.1f} ms; wall time {res.wall_time_s:.0f} s")
+            f"p95 {1000 * te.get('p95', math.nan):.1f} ms; wall time {res.wall_time_s:.0f} s"
+            + ("; drops: " + ", ".join(f"{k} {v}" for k, v in sorted(res.drop_causes.items(), key=lambda kv: -kv[1]))
+               if res.drop_causes else ""))
     if not args.json:
         out.pop("flights")
     return _emit(args, out, text)
