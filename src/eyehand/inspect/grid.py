@@ -1,7 +1,7 @@
 """The tile lattice of a photographed wall: grout lines to a wall-to-image homography.
 
-Coarse: Canny edges and the standard Hough transform on a reduced image give candidate
-lines, clustered into two families by angle (doubled-angle k-means, so θ and θ + π agree).
+Coarse: Canny edges and the standard Hough transform on a reduced image (run once per
+dominant edge direction, over a window of angles around it) give candidate lines, clustered into two families by angle (doubled-angle k-means, so θ and θ + π agree).
 In each family the two edges of a grout band merge into one line, and lines get integer
 lattice indices by walking out from the image centre with a spacing that may change
 smoothly (perspective). Intersections of the indexed lines give a first homography from
