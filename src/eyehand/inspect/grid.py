@@ -263,9 +263,8 @@ def _ridge_map(small: np.ndarray) -> np.ndarray:
     return (ridge > max(15.0, float(np.percentile(ridge, 93)))).astype(np.uint8) * 255
 
 
-def _coarse(gray: np.ndarray, max_side: int, mode: str = "split"):
-    """First lattice from a reduced image: edges (``mode`` "split": by orientation, see
-    :func:`_hough_by_orientation`; "edges": one full Hough transform) or "ridges"."""
+def _coarse(gray: np.ndarray, max_side: int, ridges: bool = False):
+    """First lattice from a reduced image's edges, or its ridges (thin grout)."""
     H, W = gray.shape
     f = min(1.0, max_side / max(H, W))
     k = int(np.ceil(1 / f))
@@ -282,15 +281,12 @@ def _coarse(gray: np.ndarray, max_side: int, mode: str = "split"):
     h, w = small.shape
     threshold = int(0.22 * min(h, w))
     lines = None
-    if mode == "ridges":
+    if ridges:
         edges = _ridge_map(small)
     else:
         edges, gx, gy = _edge_map(small)
-        if mode == "split":
-            lines = _hough_by_orientation(edges, gx, gy, threshold)
-            if lines is None:
-                raise GridNotFound("edges show no two dominant directions")
-    if lines is None:
+        lines = _hough_by_orientation(edges, gx, gy, threshold)
+    if lines is None:  # ridges, or edges without two dominant directions: every angle
         lines = hough_lines(edges, rho=1.0, theta=HOUGH_THETA, threshold=threshold)
     if len(lines) > 400:
         lines = lines[:400]
@@ -389,6 +385,8 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
 
 def _nanmedian_rows(a: np.ndarray) -> np.ndarray:
     """``np.nanmedian(a, axis=1)`` (NaN for an all-NaN row) by one sort: NaNs sort last."""
+    if a.shape[1] == 0:
+        return np.full(len(a), np.nan)
     a = np.sort(a, axis=1)
     n = (~np.isnan(a)).sum(axis=1)
     r = np.arange(len(a))
@@ -433,13 +431,13 @@ def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
         With the reason, when no lattice of grout lines is found.
     """
     Himg, Wimg = gray.shape
-    errors = []
-    for mode in ("split", "edges", "ridges"):  # fastest first; the others when it fails
+    try:
+        return _fit(gray, _coarse(gray, max_side), Wimg, Himg)
+    except GridNotFound as first:
         try:
-            return _fit(gray, _coarse(gray, max_side, mode), Wimg, Himg)
-        except GridNotFound as exc:
-            errors.append(exc)
-    raise errors[1] from None  # why the full edge transform failed says the most
+            return _fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg)
+        except GridNotFound:
+            raise first from None
 
 
 def _fit(gray, coarse, Wimg, Himg) -> Grid:
@@ -462,46 +460,47 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     sign = 1.0 if light else -1.0
 
     H = H0
-    # One measuring pass: the coarse lattice from the reduced image is close enough to
-    # place the profiles (a second pass changed corners by ~0.005 px, either way).
-    refined = {0: {}, 1: {}}
-    halfw = {0: [], 1: []}
-    lattice_from_image = np.linalg.inv(H)
-    for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
-        # One line beyond each end too: Hough may have missed a short outer line.
-        for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
-            # Spacing in px near this line sets the profile half-length.
-            span = (rng_span[0] - 1, rng_span[1] + 1)
-            lat, d_lat = _line_samples(axis, k, span, 1)
-            if len(lat) == 0:
-                continue
-            # The pitch in px along the normal, per sample: profiles reach 35 % of it.
-            pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
-            half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
-            p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, 5)
-            inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
-            sl, sr, ok = _band_edges(prof, offs, sign)
-            ok &= inside
-            if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
-                continue
-            centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
-            line = _fit_line(centres)
-            if line is None:
-                continue
-            refined[axis][k] = line
-            # Grout width in lattice units, from the two edge points of each profile.
-            e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
-            e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
-            halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
-    if len(refined[0]) < 2 or len(refined[1]) < 2:
-        raise GridNotFound("grout lines could not be measured along their length")
-    lat, img = _intersections(refined[0], refined[1])
-    Hn, _ = cv2.findHomography(lat, img, 0)
-    if Hn is None:
-        raise GridNotFound("refined grout lines do not form a lattice")
-    H = Hn
-    i_range = (min(refined[0]), max(refined[0]))
-    j_range = (min(refined[1]), max(refined[1]))
+    # A quick pass (2 profiles per cell) to settle H, then the measuring pass; a false
+    # lattice in a textured close-up rarely survives being measured twice.
+    for per_cell in (2, 5):
+        refined = {0: {}, 1: {}}
+        halfw = {0: [], 1: []}
+        lattice_from_image = np.linalg.inv(H)
+        for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
+            # One line beyond each end too: Hough may have missed a short outer line.
+            for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
+                # Spacing in px near this line sets the profile half-length.
+                span = (rng_span[0] - 1, rng_span[1] + 1)
+                lat, d_lat = _line_samples(axis, k, span, 1)
+                if len(lat) == 0:
+                    continue
+                # The pitch in px along the normal, per sample: profiles reach 35 % of it.
+                pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
+                half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
+                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, per_cell)
+                inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
+                sl, sr, ok = _band_edges(prof, offs, sign)
+                ok &= inside
+                if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
+                    continue
+                centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
+                line = _fit_line(centres)
+                if line is None:
+                    continue
+                refined[axis][k] = line
+                # Grout width in lattice units, from the two edge points of each profile.
+                e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
+                e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
+                halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+        if len(refined[0]) < 2 or len(refined[1]) < 2:
+            raise GridNotFound("grout lines could not be measured along their length")
+        lat, img = _intersections(refined[0], refined[1])
+        Hn, _ = cv2.findHomography(lat, img, 0)
+        if Hn is None:
+            raise GridNotFound("refined grout lines do not form a lattice")
+        H = Hn
+        i_range = (min(refined[0]), max(refined[0]))
+        j_range = (min(refined[1]), max(refined[1]))
     resid = float(np.sqrt(np.mean(np.sum((_apply(H, lat) - img) ** 2, axis=1))))
     gh = (float(np.median(halfw[0])), float(np.median(halfw[1])))
     # Re-base indices so the first line found is 0 in each direction.
