@@ -84,3 +84,18 @@ def test_no_grid_in_noise():
     noise = cv2.GaussianBlur(rng.integers(0, 255, (240, 320)).astype(np.uint8), (0, 0), 3)
     with pytest.raises(GridNotFound):
         find_grid(noise)
+
+
+@pytest.mark.parametrize("shape", [(16, 17), (17, 16), (20, 24)])
+def test_smallest_images_are_no_grid_not_a_crash(shape):
+    # Profiles across a line a few pixels long have no "outer sixth" to take a tile
+    # level from; that must end as GridNotFound, never an IndexError.
+    rng = np.random.default_rng(1)
+    with pytest.raises(GridNotFound):
+        find_grid(rng.integers(0, 255, shape).astype(np.uint8))
+
+
+def test_no_grid_in_one_direction_of_stripes():
+    stripes = np.tile(((np.arange(320) % 40) < 4).astype(np.uint8) * 200, (240, 1))
+    with pytest.raises(GridNotFound):
+        find_grid(stripes)
