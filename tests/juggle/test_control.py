@@ -10,7 +10,7 @@ from eyehand.juggle.controllers import PID, PIDGains, labview_from_parallel, par
 from eyehand.juggle.design import (augmented_model, design_lqr, design_pid, design_root_locus,
                                    desired_z_poles, discrete_model, linear_model)
 from eyehand.juggle.evaluate import step_metrics
-from eyehand.juggle.identify import AxisIdentification, Identification
+from eyehand.juggle.identify import exact_identification
 from eyehand.juggle.spec import spec_table
 
 J, FV = 2.724e-3, 2.3e-3
@@ -81,18 +81,9 @@ def test_step_metrics_on_known_second_order():
     assert abs(m.ss_error) < 1e-6
 
 
-def _true_identification(cfg: JugglerConfig) -> Identification:
-    def axis(a):
-        s = a.amp_gain * a.volts_per_code
-        i = a.amp_offset - s * a.code_zero
-        return AxisIdentification(a.name, s, i, s, i, a.F_v, a.F_c, a.J_eff, (a.F_v,) * 2,
-                                  (a.F_c,) * 2, a.F_v, a.F_c, a.J_eff, ())
-    return Identification(axis(cfg.tilt), axis(cfg.pan))
-
-
 def test_pid_and_lqr_meet_every_spec_on_the_nonlinear_plant():
     cfg = JugglerConfig()
-    table = spec_table(cfg, ident=_true_identification(cfg))
+    table = spec_table(cfg, ident=exact_identification(cfg))
     for axis in ("tilt", "pan"):
         for kind in ("pid", "lqr"):
             row = table.row(kind, axis)

@@ -1,24 +1,15 @@
 import pytest
 
 from eyehand.juggle.config import JugglerConfig
-from eyehand.juggle.identify import AxisIdentification, Identification
+from eyehand.juggle.identify import exact_identification
 from eyehand.juggle.sim import JuggleSim, SimConfig
 from eyehand.juggle.wind import WindConfig
-
-
-def _ident(cfg):
-    def axis(a):
-        s = a.amp_gain * a.volts_per_code
-        i = a.amp_offset - s * a.code_zero
-        return AxisIdentification(a.name, s, i, s, i, a.F_v, a.F_c, a.J_eff, (a.F_v,) * 2,
-                                  (a.F_c,) * 2, a.F_v, a.F_c, a.J_eff, ())
-    return Identification(axis(cfg.tilt), axis(cfg.pan))
 
 
 @pytest.fixture(scope="module")
 def short_run():
     cfg = JugglerConfig()
-    sim = JuggleSim(SimConfig(duration=3.0, wind=WindConfig("gusty")), seed=0, cfg=cfg, ident=_ident(cfg))
+    sim = JuggleSim(SimConfig(duration=3.0, wind=WindConfig("gusty")), seed=0, cfg=cfg, ident=exact_identification(cfg))
     return sim, sim.run()
 
 
@@ -36,7 +27,7 @@ def test_short_run_is_consistent(short_run):
 
 def test_first_throw_is_caught_and_predicted():
     cfg = JugglerConfig()
-    sim = JuggleSim(SimConfig(duration=1.7, balls=1), seed=0, cfg=cfg, ident=_ident(cfg))
+    sim = JuggleSim(SimConfig(duration=1.7, balls=1), seed=0, cfg=cfg, ident=exact_identification(cfg))
     sim.run()
     first = next(f for f in sim.flights if f.origin == "throw")
     assert first.outcome == "caught"

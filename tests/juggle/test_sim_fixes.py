@@ -13,19 +13,9 @@ from eyehand.juggle.planner import RunToRun, ThrowModel, ThrowTarget, release_st
 from eyehand.juggle.sim import PAN_SPIN, Flight, _Axis, _pan_profile, classify_drop
 from eyehand.juggle.sim_world import JugglerWorld
 from eyehand.juggle.tracker import TrackerConfig, associate
-from eyehand.juggle.identify import AxisIdentification, Identification
+from eyehand.juggle.identify import exact_identification
 
 CFG = JugglerConfig()
-
-
-def _ident(cfg):
-    # the true parameters as an identification (the controller then models the plant exactly)
-    def axis(a):
-        s = a.amp_gain * a.volts_per_code
-        i = a.amp_offset - s * a.code_zero
-        return AxisIdentification(a.name, s, i, s, i, a.F_v, a.F_c, a.J_eff, (a.F_v,) * 2,
-                                  (a.F_c,) * 2, a.F_v, a.F_c, a.J_eff, ())
-    return Identification(axis(cfg.tilt), axis(cfg.pan))
 
 
 @pytest.mark.parametrize("name", ["pan", "tilt"])
@@ -34,7 +24,7 @@ def test_axis_holds_still_after_a_move(name):
     # torque, so Coulomb friction stops it and stiction (F_s > 0 torque) keeps it stopped:
     # the velocity is then exactly zero rather than a stick-slip limit cycle
     ax_cfg = getattr(CFG, name)
-    ax = _Axis(ax_cfg, getattr(_ident(CFG), name), 0.1)
+    ax = _Axis(ax_cfg, getattr(exact_identification(CFG), name), 0.1)
     omega = []
     for i in range(1500):
         moving = 300 <= i < 700

@@ -179,11 +179,29 @@ def identify_axis(cfg: AxisConfig, *, torques=None, pulse_torque: float | None =
 
     J_eff = float(minimize_scalar(cost, bounds=(1e-5, 1e-1), method="bounded",
                                   options={"xatol": 1e-8}).x)
-    true_slope = cfg.amp_gain * cfg.volts_per_code
+    true_slope, true_intercept = _true_current_line(cfg)
     return AxisIdentification(
-        cfg.name, slope, intercept, true_slope, cfg.amp_offset - true_slope * cfg.code_zero,
+        cfg.name, slope, intercept, true_slope, true_intercept,
         F_v, F_c, J_eff, (fits[1.0][0], fits[-1.0][0]), (fits[1.0][1], fits[-1.0][1]),
         cfg.F_v, cfg.F_c, cfg.J_eff, tuple(runs))
+
+
+def _true_current_line(cfg: AxisConfig) -> tuple[float, float]:
+    """The simulated DAC-code-to-current line: (A per code, A at code 0)."""
+    slope = cfg.amp_gain * cfg.volts_per_code
+    return slope, cfg.amp_offset - slope * cfg.code_zero
+
+
+def exact_identification(cfg: JugglerConfig) -> "Identification":
+    """The identification a perfect experiment would return: every value the simulated
+    truth, so a controller built on it models the plant exactly."""
+
+    def axis(a: AxisConfig) -> AxisIdentification:
+        s, i = _true_current_line(a)
+        return AxisIdentification(a.name, s, i, s, i, a.F_v, a.F_c, a.J_eff, (a.F_v,) * 2,
+                                  (a.F_c,) * 2, a.F_v, a.F_c, a.J_eff, ())
+
+    return Identification(axis(cfg.tilt), axis(cfg.pan))
 
 
 @dataclass(frozen=True)

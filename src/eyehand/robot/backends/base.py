@@ -11,6 +11,8 @@ import abc
 
 import numpy as np
 
+from eyehand.robot import model
+
 
 class BackendError(RuntimeError):
     """A backend could not carry out a command; the message says which and why."""
@@ -65,3 +67,29 @@ class ArmBackend(abc.ABC):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class ServoLinkBackend(ArmBackend):
+    """What the backends driving real servos over a serial link (Firmata, Feetech) share:
+    a fault latches in ``fault`` until the next ``connect()``, and Ctrl-C during a move
+    leaves the servos in ``safe_state()``."""
+
+    fault: str | None = None
+    max_speed: float
+
+    @abc.abstractmethod
+    def safe_state(self):
+        """Hold or relax the servos, as configured (best effort)."""
+
+    def _checked_command(self, q: np.ndarray, max_speed: float | None) -> tuple[np.ndarray, float]:
+        """The joint target checked against the model, and the speed to move at (rad/s)."""
+        q = model.check_joints(q)
+        speed = self.max_speed if max_speed is None else float(max_speed)
+        if not speed > 0:
+            raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed}")
+        return q, speed
+
+    def _interrupted(self) -> None:
+        """Call from ``except KeyboardInterrupt`` before re-raising."""
+        self.fault = "interrupted (Ctrl-C)"
+        self.safe_state()

@@ -22,7 +22,7 @@ import serial
 
 from eyehand.robot import model
 from eyehand.robot.backends import firmata_protocol as F
-from eyehand.robot.backends.base import ArmBackend, BackendError
+from eyehand.robot.backends.base import BackendError, ServoLinkBackend
 from eyehand.robot.backends.calibration import ArmCalibration, load_calibration
 from eyehand.robot.backends.feetech.bus import no_delay
 
@@ -156,7 +156,7 @@ class FirmataBoard:
         self.send(b"".join(F.extended_analog(p, int(u)) for p, u in pins_us.items()))
 
 
-class FirmataBackend(ArmBackend):
+class FirmataBackend(ServoLinkBackend):
     """Five hobby servos and a gripper servo on a StandardFirmata board.
 
     Parameters
@@ -314,17 +314,13 @@ class FirmataBackend(ArmBackend):
         except FirmataError as exc:
             self._fail(exc)
         except KeyboardInterrupt:
-            self.fault = "interrupted (Ctrl-C)"
-            self.safe_state()
+            self._interrupted()
             raise
 
     def command_joints(self, q: np.ndarray, max_speed: float | None = None) -> np.ndarray:
         """Stream to ``q`` (clamped to the joint and pulse limits); block until sent."""
         self._require()
-        q = model.check_joints(q)
-        speed = self.max_speed if max_speed is None else float(max_speed)
-        if not speed > 0:
-            raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed}")
+        q, speed = self._checked_command(q, max_speed)
         target = self._clamp6(np.append(q, self._sent[5]))
         self._stream(target, speed)
         return target[:5].copy()

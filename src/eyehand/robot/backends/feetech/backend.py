@@ -15,8 +15,7 @@ import time
 
 import numpy as np
 
-from eyehand.robot import model
-from eyehand.robot.backends.base import ArmBackend, BackendError
+from eyehand.robot.backends.base import BackendError, ServoLinkBackend
 from eyehand.robot.backends.calibration import TICKS_PER_RAD, ArmCalibration, load_calibration
 from eyehand.robot.backends.feetech.bus import BusError, BusPortError, FeetechBus
 from eyehand.robot.backends.feetech.registers import STS3215_MODEL_NUMBER
@@ -26,7 +25,7 @@ from eyehand.robot.backends.feetech.registers import STS3215_MODEL_NUMBER
 ARRIVED_TICKS = 2
 
 
-class FeetechBackend(ArmBackend):
+class FeetechBackend(ServoLinkBackend):
     """Five STS3215 joints and an STS3215 gripper on one bus.
 
     Parameters
@@ -169,17 +168,13 @@ class FeetechBackend(ArmBackend):
         except BusError as exc:
             self._fail(exc)
         except KeyboardInterrupt:
-            self.fault = "interrupted (Ctrl-C)"
-            self.safe_state()
+            self._interrupted()
             raise
 
     def command_joints(self, q: np.ndarray, max_speed: float | None = None) -> np.ndarray:
         """Move to ``q`` (clamped) at ``max_speed``; block until every joint arrives."""
         self._require()
-        q = model.check_joints(q)
-        speed = self.max_speed if max_speed is None else float(max_speed)
-        if not speed > 0:
-            raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed}")
+        q, speed = self._checked_command(q, max_speed)
         return self._move(q, speed).copy()
 
     def set_gripper(self, opening: float) -> float:
