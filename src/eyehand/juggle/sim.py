@@ -436,6 +436,9 @@ class JuggleSim:
                 u, J = self._plan(cup_k, k_next % 2, u_prev)
                 th_r, w_r, third = u
                 th_s = th_r - w_r * w_r / (2 * sim.throw_accel)
+                # a cup already below that windup pose swings up from where it is, with a
+                # gentler, longer windup that must start earlier (else the reference jumps)
+                th_s = min(th_s, virtual_angles(cup_k, ref_pan.th, ref_tilt.th)[1])
                 D = 2 * (th_r - th_s) / w_r
                 phi_rel = self._target(cup_k, k_next % 2).phi_release
                 phi, w_pan = (third, 0.0) if phi_rel is None else (phi_rel, third)
