@@ -124,6 +124,47 @@ def _sim(args) -> int:
     return _emit(args, out, text)
 
 
+def _bound(args) -> int:
+    from dataclasses import replace
+
+    from eyehand.juggle.config import JugglerConfig
+    from eyehand.juggle.reach import reach_bound
+    from eyehand.juggle.sim import SimConfig
+    from eyehand.juggle.wind import WindConfig
+
+    checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
+              ("--flights", args.flights >= 1, "must be >= 1"),
+              ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
+              ("--tilt-travel-deg", 0 < args.tilt_travel_deg < 90, "must be in (0, 90)"),
+              ("--pan-travel-deg", 0 < args.pan_travel_deg < 180, "must be in (0, 180)"),
+              ("--catch-tilt-deg", abs(args.catch_tilt_deg) <= args.tilt_travel_deg, "must lie within the tilt travel"))
+    for flag, ok, why in checks:
+        if not ok:
+            return _usage(f"{flag} {getattr(args, flag[2:].replace('-', '_'))}: {why}")
+    try:
+        wind = WindConfig(args.wind, speed=args.wind_speed)
+    except ValueError as e:
+        return _usage(f"--wind-speed {args.wind_speed}: {e}")
+    try:
+        sim = SimConfig(wind=wind, flight_time=args.flight_time, throw_interval=args.throw_interval,
+                        catch_tilt_deg=args.catch_tilt_deg)
+    except ValueError as e:
+        return _usage(f"--flight-time {args.flight_time} / --throw-interval {args.throw_interval}: {e}")
+    try:
+        cfg = JugglerConfig()
+        cfg = replace(cfg, tilt=replace(cfg.tilt, travel=math.radians(args.tilt_travel_deg)),
+                      pan=replace(cfg.pan, travel=math.radians(args.pan_travel_deg)))
+        capture = None if args.capture_mm is None else args.capture_mm / 1000
+        rb = reach_bound(sim, cfg, flights=args.flights, seed=args.seed, capture=capture,
+                         launch_noise=args.launch_noise_mm / 1000, gust_forecast=args.gust_forecast)
+    except ValueError as e:
+        return _usage(str(e))
+    text = (f"unreachable {100 * rb.fraction:.2f} % of {rb.flights} flights ({rb.unreachable}), "
+            f"{rb.per_600s:.1f} per 600 s at one throw per {args.throw_interval:g} s; "
+            + ", ".join(f"{k} {v}" for k, v in rb.by_reason.items()))
+    return _emit(args, rb.to_dict(), text)
+
+
 def _report(args) -> int:
     from eyehand.juggle.config import JugglerConfig
     from eyehand.juggle.identify import identify
@@ -198,7 +239,7 @@ def _summarize(args) -> int:
 def register(subparsers) -> None:
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
-    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,summarize,report}")
+    sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,bound,summarize,report}")
 
     def cmd(name, func, help_):
         p = sub.add_parser(name, help=help_)
@@ -230,6 +271,20 @@ def register(subparsers) -> None:
                         "learning on (γ 0.5) — the learning test")
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")
+    p = cmd("bound", _bound, "reach bound: the share of flights no controller could catch in the wind")
+    p.add_argument("--flight-time", type=float, default=0.86, help="flight time T, s")
+    p.add_argument("--throw-interval", type=float, default=0.57, help="throw interval h, s")
+    p.add_argument("--catch-tilt-deg", type=float, default=-12.0, help="nominal catch tilt, degrees")
+    p.add_argument("--tilt-travel-deg", type=float, default=30.0, help="tilt travel ±, degrees")
+    p.add_argument("--pan-travel-deg", type=float, default=10.0, help="pan travel ±, degrees")
+    p.add_argument("--capture-mm", type=float, help="catch radius around a seat, mm (default the cup opening, 50)")
+    p.add_argument("--wind", default="gusty", choices=("none", "steady", "gusty"))
+    p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
+    p.add_argument("--flights", type=int, default=4800)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--launch-noise-mm", type=float, default=0.0, help="still-air landing scatter, mm (1 σ)")
+    p.add_argument("--gust-forecast", action="store_true",
+                   help="launch for the gust at release and its expected decay (a perfect wind estimate)")
     p = cmd("summarize", _summarize, "pool 'sim --json' result files into one table")
     p.add_argument("files", nargs="+")
     p.add_argument("--out", help="write markdown here (and .json beside it)")
