@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -52,6 +52,7 @@ class SimConfig:
     separation_deg: float = 7.5
     aim_radial: float = 0.0
     parallel: bool = True
+    release_where_caught: bool = True
     exposure: float = 0.008
     latency: float = 0.020
     pixel_noise: float = 2.0
@@ -68,6 +69,8 @@ class SimConfig:
     q_accel: float = 0.05
     horizon: float = 0.3
     throw_accel: float = 340.0
+    catch_pan_accel: float = 45.0
+    catch_pan_wn: float = 35.0
     release_decel: float = 500.0
 
     def __post_init__(self):
@@ -150,7 +153,7 @@ def classify_drop(f: Flight, cup_radius: float) -> str:
     return "bounce-out"
 
 
-PAN_SPIN = 0.1  # s over which the pan reaches its release rate before the windup
+PAN_SPIN = 0.06  # s over which the pan reaches its release rate before the windup
 
 
 def _pan_profile(throw: dict, t: float):
@@ -330,11 +333,34 @@ class JuggleSim:
         return ThrowTarget(self.catch_theta, wrap(pan + (math.pi if thrower == "A" else 0.0)), self.sim.flight_time,
                            self.sim.aim_radial)
 
-    def _plan(self, thrower: str, slot: int, u_prev):
+    def _windup(self, u, th_now: float) -> tuple[float, float]:
+        """Windup start angle and duration of launch ``u``: constant ``throw_accel`` up to the
+        release, or, for a cup already below that start, a gentler swing from where it is."""
+        th_r, w_r = u[0], u[1]
+        th_s = min(th_r - w_r * w_r / (2 * self.sim.throw_accel), th_now)
+        return th_s, 2 * (th_r - th_s) / w_r
+
+    def _plan(self, thrower: str, slot: int, u_prev, cup_now=None):
+        """Launch for throw (``thrower``, ``slot``) plus its learned offset, and Ĵ. With
+        ``cup_now`` (the cup's virtual azimuth and tilt) and ``release_where_caught``, the
+        pan does not swing to the plane's release azimuth with the ball seated: the spin-up
+        starts where the cup is, so the release azimuth is that plus the pan's travel during
+        spin-up and windup, found by two fixed-point passes with the launch."""
         key = f"{thrower}{slot}"
         wind = tuple(self.wind_estimate) if self.sim.use_wind_estimate else (0.0, 0.0)
         J_prev = self._J.get(key)
-        u, J = self.model.solve(self._target(thrower, slot), u_prev[key], wind, iters=3, J=J_prev)
+        target = self._target(thrower, slot)
+        if cup_now is not None and self.sim.release_where_caught and target.phi_release is not None:
+            u = u_prev[key]
+            for _ in range(2):
+                _, D = self._windup(u + self.r2r.offset_for(key), cup_now[1])
+                w_pan = u[2] + self.r2r.offset_for(key)[2]
+                target = replace(target, phi_release=wrap(cup_now[0] + w_pan * (D + 0.5 * PAN_SPIN)))
+                u, J = self.model.solve(target, u, wind, iters=3, J=J_prev)
+                J_prev = J
+        else:
+            u, J = self.model.solve(target, u_prev[key], wind, iters=3, J=J_prev)
+        self._last_target = target
         self._J[key] = J
         u_prev[key] = u
         # one learned offset per cup and plane
@@ -379,8 +405,11 @@ class JuggleSim:
         tilt = _Axis(self.cfg.tilt, self.ident.tilt, tilt0)
         pan = _Axis(self.cfg.pan, self.ident.pan, 0.0)
         # the pan swings a ball sitting in a cup sideways: a 30° cone holds it against up to
-        # g·tan 60° = 17 m/s² at the cup, i.e. 56 rad/s² of pan at 0.3 m
-        ref_tilt, ref_pan = _Reference(tilt0, wn=50.0, a_max=400.0), _Reference(0.0, a_max=45.0, v_max=3.0)
+        # g·tan 60° = 17 m/s² at the cup, i.e. 56 rad/s² of pan at 0.3 m (pan_swing, before
+        # a throw). While catching both cups are empty (the other ball is in the air), so the
+        # catching pan moves at sim.catch_pan_accel
+        ref_tilt = _Reference(tilt0, wn=50.0, a_max=400.0)
+        ref_pan = _Reference(0.0, wn=sim.catch_pan_wn, a_max=sim.catch_pan_accel, v_max=6.0)
         pan_swing = _TimeOptimal(ref_pan, 25.0, 3.0)
         tilt_settle = _TimeOptimal(ref_tilt, 15.0, 1.0)
         world = self.world
@@ -433,14 +462,13 @@ class JuggleSim:
             cup_k = PATTERN[k_next % 4]
             if throw is None and t >= t_k - plan_lead:
                 # plan throw k from the cup's current pose
-                u, J = self._plan(cup_k, k_next % 2, u_prev)
+                cup_now = virtual_angles(cup_k, ref_pan.th, ref_tilt.th)
+                u, J = self._plan(cup_k, k_next % 2, u_prev, cup_now)
                 th_r, w_r, third = u
-                th_s = th_r - w_r * w_r / (2 * sim.throw_accel)
-                # a cup already below that windup pose swings up from where it is, with a
+                # a cup already below the windup pose swings up from where it is, with a
                 # gentler, longer windup that must start earlier (else the reference jumps)
-                th_s = min(th_s, virtual_angles(cup_k, ref_pan.th, ref_tilt.th)[1])
-                D = 2 * (th_r - th_s) / w_r
-                phi_rel = self._target(cup_k, k_next % 2).phi_release
+                th_s, D = self._windup(u, cup_now[1])
+                phi_rel = self._last_target.phi_release
                 phi, w_pan = (third, 0.0) if phi_rel is None else (phi_rel, third)
                 throw = {"k": k_next, "cup": cup_k, "u": u, "J": J, "t_rel": t_k, "D": D, "th_s": th_s,
                          "released": False, "t_stop": t_k + w_r / sim.release_decel,
@@ -619,8 +647,12 @@ class JuggleSim:
                     continue
                 p_true = states[f.ball][0]
                 last_pred = f.predictions[-1][1] if f.predictions else f.t_release + T
-                if p_true[2] < -0.6 or t > last_pred + 0.15:
-                    # scored by the world, not the controller: is the ball resting in the cup?
+                # score 150 ms after the catch, or once the catching cup starts its next
+                # throw (short dwells start the windup sooner): is the ball resting in the cup?
+                throwing = throw is not None and throw.get("started") and throw["cup"] == f.catcher \
+                    and t > last_pred - 0.05
+                if p_true[2] < -0.6 or t > last_pred + 0.15 or throwing:
+                    # scored by the world, not the controller
                     seat = self._seat(f.catcher, pan.plant.theta, tilt.plant.theta)
                     v_true = states[f.ball][1]
                     ok = (np.linalg.norm(np.asarray(p_true) - seat) < 0.045 and np.linalg.norm(v_true) < 1.5)
