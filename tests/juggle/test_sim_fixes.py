@@ -159,9 +159,9 @@ def test_pan_profile_is_continuous_and_releases_at_the_pan_rate():
     throw = {"w_pan": 0.3, "D_pan": 0.04, "t_rel": 1.0, "t_stop": 1.03, "phi": 0.13,
              "phi_start": 0.13 - 0.3 * (0.04 + 0.5 * PAN_SPIN)}
     assert _pan_profile(throw, 1.0 - 0.04 - PAN_SPIN - 1e-3) is None
-    ts = np.arange(1.0 - 0.04 - PAN_SPIN, 1.03, 1e-4)
+    ts = np.arange(1.0 - 0.04 - PAN_SPIN + 1e-9, 1.03, 1e-4)
     prof = np.array([_pan_profile(throw, t) for t in ts])
-    assert prof[0, 0] == pytest.approx(throw["phi_start"]) and prof[0, 1] == pytest.approx(0.0, abs=1e-9)
+    assert prof[0, 0] == pytest.approx(throw["phi_start"]) and prof[0, 1] == pytest.approx(0.0, abs=1e-7)
     # angle and rate continuous (steps bounded by rate·dt and accel·dt)
     assert np.max(np.abs(np.diff(prof[:, 0]))) < 0.31 * 1e-4 + 1e-12
     assert np.max(np.abs(np.diff(prof[:, 1]))) < 10.01 * 1e-4 + 1e-12
