@@ -5,7 +5,8 @@
 Writes ``reports/juggle/reach_bound.md`` and ``reach_bound.json`` beside it: for each flight
 time T (with the throw interval that keeps one ball in the air), capture radius and
 mechanism, the share of flights :func:`eyehand.juggle.reach.reach_bound` finds no
-controller could catch in gusty 0.5 m/s wind, and the expected count per 600 s.
+controller could catch in gusty 0.5 m/s wind, and the expected count per 600 s; then the
+same at T = 0.86 s for other ball-plane separations and catch tilts.
 """
 
 from __future__ import annotations
@@ -28,7 +29,10 @@ PATTERNS = ((0.86, 0.57), (0.75, 0.50), (0.65, 0.43))  # (flight time T, throw i
 CAPTURES_MM = (20, 30, 50)
 MECHANISMS = {"report": (30.0, 10.0), "wide": (45.0, 25.0)}  # tilt, pan travel ±, degrees
 CATCH_TILT_DEG = -12.0
+SEPARATION_DEG = 7.5  # the ball planes' azimuth, ± (SimConfig.separation_deg)
 WIND_SPEED = 0.5
+# (plane separation °, catch tilt °): what the pattern's own choices cost in pan and reach
+SENSITIVITY = ((0.0, -12.0), (3.75, -12.0), (7.5, -12.0), (7.5, -18.0), (7.5, -24.0))
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -39,28 +43,32 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, c - w), min(1.0, c + w)
 
 
-def rows(flights: int, seed: int, progress):
+def one_row(T, h, mech, cap, forecast, flights, seed, sep=SEPARATION_DEG, catch_tilt=CATCH_TILT_DEG) -> dict:
+    tilt, pan = MECHANISMS[mech]
     cfg0 = JugglerConfig()
-    wind = WindConfig("gusty", speed=WIND_SPEED)
-    blocks = [(T, h, False) for T, h in PATTERNS] + [(PATTERNS[0][0], PATTERNS[0][1], True)]
-    for T, h, forecast in blocks:
-        sim = SimConfig(wind=wind, flight_time=T, throw_interval=h, catch_tilt_deg=CATCH_TILT_DEG)
-        for mech, (tilt, pan) in MECHANISMS.items():
-            cfg = replace(cfg0, tilt=replace(cfg0.tilt, travel=math.radians(tilt)),
-                          pan=replace(cfg0.pan, travel=math.radians(pan)))
-            for cap in CAPTURES_MM:
-                t0 = time.perf_counter()
-                rb = reach_bound(sim, cfg, flights=flights, seed=seed, capture=cap / 1000, gust_forecast=forecast)
-                lo, hi = wilson(rb.unreachable, rb.flights)
-                row = {"flight_time_s": T, "throw_interval_s": h, "mechanism": mech, "tilt_travel_deg": tilt,
-                       "pan_travel_deg": pan, "gust_forecast": forecast, "capture_mm": cap,
-                       "per_600s_ci95": [lo * 600 / h, hi * 600 / h], "bound": rb.to_dict()}
-                progress(f"T {T} {mech} forecast={forecast} capture {cap} mm: {rb.unreachable}/{rb.flights} "
-                         f"({time.perf_counter() - t0:.1f} s)")
-                yield row
+    cfg = replace(cfg0, tilt=replace(cfg0.tilt, travel=math.radians(tilt)),
+                  pan=replace(cfg0.pan, travel=math.radians(pan)))
+    sim = SimConfig(wind=WindConfig("gusty", speed=WIND_SPEED), flight_time=T, throw_interval=h,
+                    catch_tilt_deg=catch_tilt, separation_deg=sep)
+    rb = reach_bound(sim, cfg, flights=flights, seed=seed, capture=cap / 1000, gust_forecast=forecast)
+    lo, hi = wilson(rb.unreachable, rb.flights)
+    return {"flight_time_s": T, "throw_interval_s": h, "mechanism": mech, "tilt_travel_deg": tilt,
+            "pan_travel_deg": pan, "gust_forecast": forecast, "capture_mm": cap, "separation_deg": sep,
+            "catch_tilt_deg": catch_tilt, "per_600s_ci95": [lo * 600 / h, hi * 600 / h], "bound": rb.to_dict()}
 
 
-def markdown(table: list[dict], flights: int, seed: int, wall: float) -> str:
+def main_rows():
+    """(T, h, mechanism, capture mm, forecast) of the main table."""
+    blocks = [(T, h, False) for T, h in PATTERNS] + [(*PATTERNS[0], True)]
+    return [(T, h, mech, cap, fc) for T, h, fc in blocks for mech in MECHANISMS for cap in CAPTURES_MM]
+
+
+def sensitivity_rows():
+    """(separation °, catch tilt °, capture mm) around the pattern: T 0.86 s, report travel."""
+    return [(sep, ct, cap) for sep, ct in SENSITIVITY for cap in CAPTURES_MM[:2]]
+
+
+def markdown(table: list[dict], sensitivity: list[dict], flights: int, seed: int, wall: float) -> str:
     g = WindConfig()
     head = f"""# Reach bound: drops no controller could avoid in gusty wind
 
@@ -90,18 +98,33 @@ tilt). The nominal seat at −12° lies 300 (1 − cos 12°) = 6.6 mm inside the
 horizon radius: "beyond reach" is, roughly, a ball blown outward by more than the capture + 6.6 mm.
 
 """
-    lines = ["| T s (h s) | forecast | mechanism (tilt/pan ±°) | capture mm | unreachable | % | per 600 s (95 % CI) | "
+    sens = """
+## Sensitivity: the pattern's own choices (T 0.86 s, report travel, no forecast)
+
+The ball planes sit at ±7.5° of pan so that the two balls do not collide (collisions are not
+in the bound: separation 0 puts both balls in one plane), which leaves 2.5° of pan travel
+outward; a lower catch tilt moves the seat inward, away from the sphere's edge, but nearer
+the −30° tilt limit.
+
+"""
+    return (head + _table(table, ("T s (h s)", "forecast", "mechanism (tilt/pan ±°)"), lambda r: (
+        f"{r['flight_time_s']:.2f} ({r['throw_interval_s']:.2f})", "on" if r["gust_forecast"] else "off",
+        f"{r['mechanism']} ({r['tilt_travel_deg']:g}/{r['pan_travel_deg']:g})"))
+            + sens + _table(sensitivity, ("plane separation ±°", "catch tilt °"), lambda r: (
+                f"{r['separation_deg']:g}", f"{r['catch_tilt_deg']:g}")))
+
+
+def _table(rows, keys, key_cells) -> str:
+    lines = ["| " + " | ".join(keys) + " | capture mm | unreachable | % | per 600 s (95 % CI) | "
              + " | ".join(REASONS) + " |",
-             "|---|---|---|---|---|---|---|" + "---|" * len(REASONS)]
-    for r in table:
+             "|" + "---|" * (len(keys) + 4 + len(REASONS))]
+    for r in rows:
         b = r["bound"]
         lo, hi = r["per_600s_ci95"]
-        lines.append(f"| {r['flight_time_s']:.2f} ({r['throw_interval_s']:.2f}) | {'on' if r['gust_forecast'] else 'off'} "
-                     f"| {r['mechanism']} ({r['tilt_travel_deg']:g}/{r['pan_travel_deg']:g}) | {r['capture_mm']} "
-                     f"| {b['unreachable']}/{b['flights']} | {100 * b['fraction']:.2f} "
-                     f"| {b['per_600s']:.1f} ({lo:.1f}–{hi:.1f}) | "
+        lines.append("| " + " | ".join(key_cells(r)) + f" | {r['capture_mm']} | {b['unreachable']}/{b['flights']} "
+                     f"| {100 * b['fraction']:.2f} | {b['per_600s']:.1f} ({lo:.1f}–{hi:.1f}) | "
                      + " | ".join(str(b["by_reason"][k]) for k in REASONS) + " |")
-    return head + "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -113,12 +136,21 @@ def main(argv=None) -> int:
     if args.flights < 1:
         ap.error(f"--flights must be >= 1, got {args.flights}")
     t0 = time.perf_counter()
-    table = list(rows(args.flights, args.seed, lambda msg: print(msg, file=sys.stderr)))
+
+    def run(*spec, **kw):
+        row = one_row(*spec, flights=args.flights, seed=args.seed, **kw)
+        print(f"{spec} {kw}: {row['bound']['unreachable']}/{row['bound']['flights']} "
+              f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+        return row
+    table = [run(*spec) for spec in main_rows()]
+    T, h = PATTERNS[0]
+    sensitivity = [run(T, h, "report", cap, False, sep=sep, catch_tilt=ct) for sep, ct, cap in sensitivity_rows()]
     wall = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(markdown(table, args.flights, args.seed, wall))
+    args.out.write_text(markdown(table, sensitivity, args.flights, args.seed, wall))
     args.out.with_suffix(".json").write_text(json.dumps({"schema_version": 1, "flights": args.flights,
-                                                         "seed": args.seed, "rows": table}, indent=1))
+                                                         "seed": args.seed, "rows": table,
+                                                         "sensitivity": sensitivity}, indent=1))
     print(f"wrote {args.out} and {args.out.with_suffix('.json')}", file=sys.stderr)
     return 0
 
