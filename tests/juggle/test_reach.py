@@ -1,5 +1,6 @@
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,6 +15,9 @@ from eyehand.juggle.wind import WindConfig
 
 L = 0.30
 TILT, PAN = math.radians(30.0), math.radians(10.0)
+
+REPORT_PATTERN = {"flight_time": 0.86, "throw_interval": 0.57, "separation_deg": 7.5}
+REPORT_CFG = JugglerConfig(pan=replace(JugglerConfig().pan, travel=math.radians(10.0)))
 
 
 def sph(r, phi_deg, th_deg):
@@ -99,9 +103,11 @@ def test_an_absurd_gust_loses_most_flights():
 
 
 def test_bound_is_monotone_in_capture_and_travel():
-    sim = SimConfig(wind=WindConfig("gusty", speed=0.5))
-    small = reach_bound(sim, flights=192, capture=0.02)
-    large = reach_bound(sim, flights=192, capture=0.03)
+    # the report's pattern and travel (T 0.86 s, planes ±7.5°, pan ±10°), where wind loses
+    # several per cent of the flights
+    sim = SimConfig(wind=WindConfig("gusty", speed=0.5), **REPORT_PATTERN)
+    small = reach_bound(sim, REPORT_CFG, flights=192, capture=0.02)
+    large = reach_bound(sim, REPORT_CFG, flights=192, capture=0.03)
     cfg = JugglerConfig()
     wide_cfg = JugglerConfig(tilt=type(cfg.tilt)(**{**cfg.tilt.to_dict(), "travel": math.radians(45.0)}),
                              pan=type(cfg.pan)(**{**cfg.pan.to_dict(), "travel": math.radians(25.0)}))
@@ -120,9 +126,9 @@ def test_bound_is_monotone_in_capture_and_travel():
 def test_a_perfect_forecast_of_a_frozen_gust_loses_nothing():
     # τ = 10⁶ s: each flight's gust is constant, so the forecast knows its wind exactly and
     # lands it on the seat; without the forecast a 0.5 m/s gust moves the landing ~10 cm
-    sim = SimConfig(wind=WindConfig("gusty", speed=0.5, gust_sigma=0.5, gust_tau=1e6))
-    blind = reach_bound(sim, flights=96, capture=0.005, dt=0.005)
-    told = reach_bound(sim, flights=96, capture=0.005, dt=0.005, gust_forecast=True)
+    sim = SimConfig(wind=WindConfig("gusty", speed=0.5, gust_sigma=0.5, gust_tau=1e6), **REPORT_PATTERN)
+    blind = reach_bound(sim, REPORT_CFG, flights=96, capture=0.005, dt=0.005)
+    told = reach_bound(sim, REPORT_CFG, flights=96, capture=0.005, dt=0.005, gust_forecast=True)
     assert blind.unreachable > 48
     assert told.unreachable == 0
 

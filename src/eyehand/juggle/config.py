@@ -50,7 +50,11 @@ class AxisConfig:
     encoder_counts : int
         Counts per output revolution; the position register wraps at this count.
     travel : float
-        Allowed travel ± this angle (tilt ±30°, pan ±10°).
+        Travel limit ± this angle. Tilt ±30°, the report's requirement. Pan ±20°: the report
+        requires ±10° ("only required to traverse"), enough to separate the two balls'
+        planes in still air; catching in 0.5 m/s gusty wind needs the cup to follow balls
+        blown 20–60 mm sideways, so the modelled stage turns twice that (pan-tilt stages
+        commonly turn far more; the inertia and friction stay the report's).
     """
 
     name: str
@@ -118,7 +122,7 @@ def default_pan() -> AxisConfig:
     # Pan carries the whole tilt stage, hence the larger inertia; its channel has the
     # negative slope of the report's figure 9.
     return AxisConfig("pan", J_eff=3.50e-3, F_v=2.30e-3, F_c=0.026, F_s=0.036,
-                      amp_gain=-0.0987, amp_offset=-0.0031, travel=np.radians(10.0))
+                      amp_gain=-0.0987, amp_offset=-0.0031, travel=np.radians(20.0))
 
 
 @dataclass(frozen=True)

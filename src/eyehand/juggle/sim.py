@@ -45,11 +45,11 @@ class SimConfig:
     duration: float = 60.0
     balls: int = 2
     wind: WindConfig = field(default_factory=WindConfig)
-    throw_interval: float = 0.57
-    flight_time: float = 0.86
+    throw_interval: float = 0.43
+    flight_time: float = 0.65
     catch_tilt_deg: float = -12.0
     cup_cant_deg: float = 8.0
-    separation_deg: float = 7.5
+    separation_deg: float = 9.0
     aim_radial: float = 0.0
     parallel: bool = True
     release_where_caught: bool = True
@@ -69,8 +69,8 @@ class SimConfig:
     q_accel: float = 0.05
     horizon: float = 0.3
     throw_accel: float = 340.0
-    catch_pan_accel: float = 45.0
-    catch_pan_wn: float = 35.0
+    catch_pan_accel: float = 250.0
+    catch_pan_wn: float = 50.0
     release_decel: float = 500.0
 
     def __post_init__(self):
@@ -564,7 +564,7 @@ class JuggleSim:
                     target = arm_angles(catch_for.catcher, phi_n, self.catch_theta)
                     hold_target = target
                 if throw is None:
-                    ref_tilt.step(max(-0.52, min(0.52, target[1])))
+                    ref_tilt.step(max(-self.cfg.tilt.travel, min(self.cfg.tilt.travel, target[1])))
                 if target[0] is not None:
                     ref_pan.step(max(-self.cfg.pan.travel, min(self.cfg.pan.travel, target[0])))
             # ---------------------------------------------------------------- plant + physics
