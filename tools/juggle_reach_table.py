@@ -27,7 +27,9 @@ from eyehand.juggle.wind import WindConfig
 ROOT = Path(__file__).resolve().parents[1]
 PATTERNS = ((0.86, 0.57), (0.75, 0.50), (0.65, 0.43))  # (flight time T, throw interval h), s
 CAPTURES_MM = (20, 30, 50)
-MECHANISMS = {"report": (30.0, 10.0), "wide": (45.0, 25.0)}  # tilt, pan travel ±, degrees
+MECHANISMS = {"report": (30.0, 10.0), "wide": (45.0, 25.0), "sim": (30.0, 20.0)}  # tilt, pan travel ±, °
+# the simulation's own pattern (SimConfig defaults): T, h, plane separation, with the "sim" travel
+SIM_PATTERN = (0.65, 0.43, 9.0)
 CATCH_TILT_DEG = -12.0
 SEPARATION_DEG = 7.5  # the ball planes' azimuth, ± (SimConfig.separation_deg)
 WIND_SPEED = 0.5
@@ -60,7 +62,7 @@ def one_row(T, h, mech, cap, forecast, flights, seed, sep=SEPARATION_DEG, catch_
 def main_rows():
     """(T, h, mechanism, capture mm, forecast) of the main table."""
     blocks = [(T, h, False) for T, h in PATTERNS] + [(*PATTERNS[0], True)]
-    return [(T, h, mech, cap, fc) for T, h, fc in blocks for mech in MECHANISMS for cap in CAPTURES_MM]
+    return [(T, h, mech, cap, fc) for T, h, fc in blocks for mech in ("report", "wide") for cap in CAPTURES_MM]
 
 
 def sensitivity_rows():
@@ -68,7 +70,8 @@ def sensitivity_rows():
     return [(sep, ct, cap) for sep, ct in SENSITIVITY for cap in CAPTURES_MM[:2]]
 
 
-def markdown(table: list[dict], sensitivity: list[dict], flights: int, seed: int, wall: float) -> str:
+def markdown(table: list[dict], sensitivity: list[dict], sim_rows: list[dict], flights: int, seed: int,
+             wall: float) -> str:
     g = WindConfig()
     head = f"""# Reach bound: drops no controller could avoid in gusty wind
 
@@ -111,7 +114,14 @@ the −30° tilt limit.
         f"{r['flight_time_s']:.2f} ({r['throw_interval_s']:.2f})", "on" if r["gust_forecast"] else "off",
         f"{r['mechanism']} ({r['tilt_travel_deg']:g}/{r['pan_travel_deg']:g})"))
             + sens + _table(sensitivity, ("plane separation ±°", "catch tilt °"), lambda r: (
-                f"{r['separation_deg']:g}", f"{r['catch_tilt_deg']:g}")))
+                f"{r['separation_deg']:g}", f"{r['catch_tilt_deg']:g}"))
+            + f"""
+## The simulation's pattern (`eyehand juggle sim` defaults)
+
+T {SIM_PATTERN[0]} s every {SIM_PATTERN[1]} s, ball planes ±{SIM_PATTERN[2]:g}°, tilt ±30°, pan ±20°, no forecast.
+
+""" + _table(sim_rows, ("T s (h s)", "plane separation ±°"), lambda r: (
+                f"{r['flight_time_s']:.2f} ({r['throw_interval_s']:.2f})", f"{r['separation_deg']:g}")))
 
 
 def _table(rows, keys, key_cells) -> str:
@@ -145,12 +155,14 @@ def main(argv=None) -> int:
     table = [run(*spec) for spec in main_rows()]
     T, h = PATTERNS[0]
     sensitivity = [run(T, h, "report", cap, False, sep=sep, catch_tilt=ct) for sep, ct, cap in sensitivity_rows()]
+    T, h, sep = SIM_PATTERN
+    sim_rows = [run(T, h, "sim", cap, False, sep=sep) for cap in CAPTURES_MM]
     wall = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(markdown(table, sensitivity, args.flights, args.seed, wall))
+    args.out.write_text(markdown(table, sensitivity, sim_rows, args.flights, args.seed, wall))
     args.out.with_suffix(".json").write_text(json.dumps({"schema_version": 1, "flights": args.flights,
                                                          "seed": args.seed, "rows": table,
-                                                         "sensitivity": sensitivity}, indent=1))
+                                                         "sensitivity": sensitivity, "sim_pattern": sim_rows}, indent=1))
     print(f"wrote {args.out} and {args.out.with_suffix('.json')}", file=sys.stderr)
     return 0
 

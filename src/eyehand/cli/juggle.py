@@ -82,6 +82,9 @@ def _track(args) -> int:
 
 
 def _sim(args) -> int:
+    from dataclasses import replace
+
+    from eyehand.juggle.config import JugglerConfig
     from eyehand.juggle.report import learning_curve, sim_plots
     from eyehand.juggle.sim import JuggleSim, SimConfig
     from eyehand.juggle.wind import WindConfig
@@ -94,6 +97,10 @@ def _sim(args) -> int:
         learn = {"gamma": 0.5, "learn_gate": 0.3, "learn_clip": 0.1} if args.biased_model else {}
         if args.gamma is not None:
             learn["gamma"] = args.gamma
+        if not 0 < args.pan_travel_deg < 180:
+            return _usage(f"--pan-travel-deg {args.pan_travel_deg}: must be in (0, 180)")
+        jcfg = JugglerConfig()
+        jcfg = jcfg.with_axis(replace(jcfg.pan, travel=math.radians(args.pan_travel_deg)))
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
                         model_cd_scale=1.1 if args.biased_model else 1.0,
                         use_wind_estimate=not args.biased_model, **learn)
@@ -103,7 +110,7 @@ def _sim(args) -> int:
     def progress(t, c, d):
         if not args.json:
             print(f"  t={t:7.1f} s  catches {c}  drops {d}", file=sys.stderr)
-    res = JuggleSim(cfg, seed=args.seed).run(progress=progress)
+    res = JuggleSim(cfg, seed=args.seed, cfg=jcfg).run(progress=progress)
     out = res.to_dict()
     out["learning"] = learning_curve(res)
     if args.plots:
@@ -132,6 +139,10 @@ def _bound(args) -> int:
     from eyehand.juggle.sim import SimConfig
     from eyehand.juggle.wind import WindConfig
 
+    d = SimConfig()
+    for key in ("flight_time", "throw_interval", "separation_deg", "catch_tilt_deg"):
+        if getattr(args, key) is None:
+            setattr(args, key, getattr(d, key))
     checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
               ("--flights", args.flights >= 1, "must be >= 1"),
               ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
@@ -147,7 +158,7 @@ def _bound(args) -> int:
         return _usage(f"--wind-speed {args.wind_speed}: {e}")
     try:
         sim = SimConfig(wind=wind, flight_time=args.flight_time, throw_interval=args.throw_interval,
-                        catch_tilt_deg=args.catch_tilt_deg)
+                        catch_tilt_deg=args.catch_tilt_deg, separation_deg=args.separation_deg)
     except ValueError as e:
         return _usage(f"--flight-time {args.flight_time} / --throw-interval {args.throw_interval}: {e}")
     try:
@@ -168,8 +179,15 @@ def _bound(args) -> int:
 def _report(args) -> int:
     from eyehand.juggle.config import JugglerConfig
     from eyehand.juggle.identify import identify
-    from eyehand.juggle.report import (flight_comparison, flight_markdown, identification_markdown,
-                                       learning_curve, sim_plots, sim_summary, tracker_accuracy)
+    from eyehand.juggle.report import (
+        flight_comparison,
+        flight_markdown,
+        identification_markdown,
+        learning_curve,
+        sim_plots,
+        sim_summary,
+        tracker_accuracy,
+    )
     from eyehand.juggle.sim import JuggleSim, SimConfig
     from eyehand.juggle.spec import spec_table
     from eyehand.juggle.wind import WindConfig
@@ -237,6 +255,9 @@ def _summarize(args) -> int:
 
 
 def register(subparsers) -> None:
+    from eyehand.juggle.config import default_pan, default_tilt
+
+    tilt_d, pan_d = math.degrees(default_tilt().travel), math.degrees(default_pan().travel)
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
     sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,bound,summarize,report}")
@@ -270,13 +291,17 @@ def register(subparsers) -> None:
                    help="planner and filter use C_d +10 %% and ignore the wind estimate; run-to-run "
                         "learning on (γ 0.5) — the learning test")
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
+    p.add_argument("--pan-travel-deg", type=float, default=pan_d,
+                   help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
     p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")
     p = cmd("bound", _bound, "reach bound: the share of flights no controller could catch in the wind")
-    p.add_argument("--flight-time", type=float, default=0.86, help="flight time T, s")
-    p.add_argument("--throw-interval", type=float, default=0.57, help="throw interval h, s")
-    p.add_argument("--catch-tilt-deg", type=float, default=-12.0, help="nominal catch tilt, degrees")
-    p.add_argument("--tilt-travel-deg", type=float, default=30.0, help="tilt travel ±, degrees")
-    p.add_argument("--pan-travel-deg", type=float, default=10.0, help="pan travel ±, degrees")
+    # pattern defaults (None): the simulation's, from SimConfig (imported only when run)
+    p.add_argument("--flight-time", type=float, help="flight time T, s (default: the sim's)")
+    p.add_argument("--throw-interval", type=float, help="throw interval h, s (default: the sim's)")
+    p.add_argument("--separation-deg", type=float, help="ball planes' azimuth ±, degrees (default: the sim's)")
+    p.add_argument("--catch-tilt-deg", type=float, help="nominal catch tilt, degrees (default: the sim's)")
+    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d, help="tilt travel ±, degrees")
+    p.add_argument("--pan-travel-deg", type=float, default=pan_d, help="pan travel ±, degrees")
     p.add_argument("--capture-mm", type=float, help="catch radius around a seat, mm (default the cup opening, 50)")
     p.add_argument("--wind", default="gusty", choices=("none", "steady", "gusty"))
     p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
