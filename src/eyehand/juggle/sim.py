@@ -48,7 +48,7 @@ class SimConfig:
     throw_interval: float = 0.43
     flight_time: float = 0.65
     catch_tilt_deg: float = -12.0
-    cup_cant_deg: float = 8.0
+    cup_cant_deg: float = 20.0
     separation_deg: float = 9.0
     aim_radial: float = 0.0
     parallel: bool = True
