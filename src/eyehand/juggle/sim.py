@@ -342,7 +342,8 @@ class JuggleSim:
         return th_s, 2 * (th_r - th_s) / w_r
 
     def _plan(self, thrower: str, slot: int, u_prev, cup_now=None):
-        """Launch for throw (``thrower``, ``slot``) plus its learned offset, and Ĵ. With
+        """Launch for throw (``thrower``, ``slot``) plus its learned offset, Ĵ, and the
+        :class:`ThrowTarget` it was solved for. With
         ``cup_now`` (the cup's virtual azimuth and tilt) and ``release_where_caught``, the
         pan does not swing to the plane's release azimuth with the ball seated: the spin-up
         starts where the cup is, so the release azimuth is that plus the pan's travel during
@@ -361,11 +362,10 @@ class JuggleSim:
                 J_prev = J
         else:
             u, J = self.model.solve(target, u_prev[key], wind, iters=3, J=J_prev)
-        self._last_target = target
         self._J[key] = J
         u_prev[key] = u
         # one learned offset per cup and plane
-        return u + self.r2r.offset_for(key), J
+        return u + self.r2r.offset_for(key), J, target
 
     def _seat(self, cup: str, pan: float, tilt: float) -> np.ndarray:
         phi_v, th_v = virtual_angles(cup, pan, tilt)
@@ -464,12 +464,12 @@ class JuggleSim:
             if throw is None and t >= t_k - plan_lead:
                 # plan throw k from the cup's current pose
                 cup_now = virtual_angles(cup_k, ref_pan.th, ref_tilt.th)
-                u, J = self._plan(cup_k, k_next % 2, u_prev, cup_now)
+                u, J, target = self._plan(cup_k, k_next % 2, u_prev, cup_now)
                 th_r, w_r, third = u
                 # a cup already below the windup pose swings up from where it is, with a
                 # gentler, longer windup that must start earlier (else the reference jumps)
                 th_s, D = self._windup(u, cup_now[1])
-                phi_rel = self._last_target.phi_release
+                phi_rel = target.phi_release
                 phi, w_pan = (third, 0.0) if phi_rel is None else (phi_rel, third)
                 throw = {"k": k_next, "cup": cup_k, "u": u, "J": J, "t_rel": t_k, "D": D, "th_s": th_s,
                          "released": False, "t_stop": t_k + w_r / sim.release_decel,
