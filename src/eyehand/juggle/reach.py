@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from eyehand.juggle.config import JugglerConfig
-from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state, wrap
-from eyehand.juggle.sim import SimConfig
+from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state
+from eyehand.juggle.sim import SimConfig, throw_target
 
 N_HEADINGS = 24  # mean-wind headings the flights are spread over (the sim draws one per seed)
 REASONS = ("beyond reach", "tilt travel", "pan travel")
@@ -50,20 +50,6 @@ class ReachBound:
 
     def to_dict(self) -> dict:
         return {"schema_version": 1, **self.__dict__}
-
-
-def _targets(sim: SimConfig) -> dict:
-    """The four throws of the pattern (thrower, ball plane) as :class:`ThrowTarget`, the
-    same geometry as :meth:`eyehand.juggle.sim.JuggleSim._target` with parallel planes."""
-    out = {}
-    th_c = math.radians(sim.catch_tilt_deg)
-    for slot in (0, 1):
-        sep = math.radians(sim.separation_deg) * (1.0 if slot == 0 else -1.0)
-        phi_a, phi_b = sep, wrap(math.pi - sep)
-        for thrower in "AB":
-            phi_r, phi_c = (phi_a, phi_b) if thrower == "A" else (phi_b, phi_a)
-            out[(thrower, slot)] = ThrowTarget(th_c, phi_c, sim.flight_time, sim.aim_radial, phi_r)
-    return out
 
 
 def _fly(p, v, wind_fn, k, g, dt, n_steps):
@@ -241,7 +227,7 @@ def reach_bound(sim: SimConfig, cfg: JugglerConfig | None = None, *, flights: in
     wind = sim.wind
     mean_speed = 0.0 if wind.kind == "none" else wind.speed
     sigma = wind.gust_sigma if wind.kind == "gusty" else 0.0
-    targets = _targets(sim)
+    targets = {(thrower, slot): throw_target(sim, thrower, slot) for slot in (0, 1) for thrower in "AB"}
     headings = (np.arange(N_HEADINGS) * 2 * np.pi / N_HEADINGS if wind.direction is None
                 else np.full(N_HEADINGS, wind.direction))
     T = sim.flight_time

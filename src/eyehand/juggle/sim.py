@@ -154,6 +154,29 @@ def classify_drop(f: Flight, cup_radius: float) -> str:
     return "bounce-out"
 
 
+def ball_plane_pan(sim: SimConfig, slot: int) -> float:
+    """Arm pan of every throw and catch of ball ``slot`` (0 or 1): ball 0 flies in the
+    vertical plane at +sep, ball 1 at −sep, whichever cup throws it. A ball is caught
+    and thrown again in its own plane, so the pan only swings (between the planes) while
+    both balls are in the air and never with a ball sitting in a cup."""
+    return math.radians(sim.separation_deg) * (1.0 if slot == 0 else -1.0)
+
+
+def throw_target(sim: SimConfig, thrower: str, slot: int) -> ThrowTarget:
+    """Where throw (``thrower`` cup, ball ``slot``) of the pattern should land: the
+    catching cup's nominal seat, and the release azimuth with parallel planes."""
+    pan = ball_plane_pan(sim, slot)
+    theta_c = math.radians(sim.catch_tilt_deg)
+    if sim.parallel:
+        # ball ``slot`` flies along the vertical plane y = ±L cos θ'_c sin(sep): cup A
+        # meets it with the arm panned ±sep, cup B with ∓sep; the throw is released at
+        # the thrower's azimuth and the pan rate at release steers it along the plane
+        phi_a, phi_b = pan, wrap(math.pi - pan)
+        phi_r, phi_c = (phi_a, phi_b) if thrower == "A" else (phi_b, phi_a)
+        return ThrowTarget(theta_c, phi_c, sim.flight_time, sim.aim_radial, phi_r)
+    return ThrowTarget(theta_c, wrap(pan + (math.pi if thrower == "A" else 0.0)), sim.flight_time, sim.aim_radial)
+
+
 PAN_SPIN = 0.06  # s over which the pan reaches its release rate before the windup
 
 
@@ -315,24 +338,8 @@ class JuggleSim:
         self._J: dict = {}
 
     # ----------------------------------------------------------------- planning helpers
-    def _pan(self, slot: int) -> float:
-        """Arm pan of every throw and catch of ball ``slot`` (0 or 1): ball 0 flies in the
-        vertical plane at +sep, ball 1 at −sep, whichever cup throws it. A ball is caught
-        and thrown again in its own plane, so the pan only swings (between the planes) while
-        both balls are in the air and never with a ball sitting in a cup."""
-        return math.radians(self.sim.separation_deg) * (1.0 if slot == 0 else -1.0)
-
     def _target(self, thrower: str, slot: int) -> ThrowTarget:
-        pan = self._pan(slot)
-        if self.sim.parallel:
-            # ball ``slot`` flies along the vertical plane y = ±L cos θ'_c sin(sep): cup A
-            # meets it with the arm panned ±sep, cup B with ∓sep; the throw is released at
-            # the thrower's azimuth and the pan rate at release steers it along the plane
-            phi_a, phi_b = pan, wrap(math.pi - pan)
-            phi_r, phi_c = (phi_a, phi_b) if thrower == "A" else (phi_b, phi_a)
-            return ThrowTarget(self.catch_theta, phi_c, self.sim.flight_time, self.sim.aim_radial, phi_r)
-        return ThrowTarget(self.catch_theta, wrap(pan + (math.pi if thrower == "A" else 0.0)), self.sim.flight_time,
-                           self.sim.aim_radial)
+        return throw_target(self.sim, thrower, slot)
 
     def _windup(self, u, th_now: float) -> tuple[float, float]:
         """Windup start angle and duration of launch ``u``: constant ``throw_accel`` up to the
@@ -353,10 +360,10 @@ class JuggleSim:
         J_prev = self._J.get(key)
         target = self._target(thrower, slot)
         if cup_now is not None and self.sim.release_where_caught and target.phi_release is not None:
-            u = u_prev[key]
+            u, offset = u_prev[key], self.r2r.offset_for(key)
             for _ in range(2):
-                _, D = self._windup(u + self.r2r.offset_for(key), cup_now[1])
-                w_pan = u[2] + self.r2r.offset_for(key)[2]
+                _, D = self._windup(u + offset, cup_now[1])
+                w_pan = u[2] + offset[2]
                 target = replace(target, phi_release=wrap(cup_now[0] + w_pan * (D + 0.5 * PAN_SPIN)))
                 u, J = self.model.solve(target, u, wind, iters=3, J=J_prev)
                 J_prev = J
@@ -419,7 +426,7 @@ class JuggleSim:
         t_start = 0.6
         u_prev = {f"{cup}{slot}": np.array([math.radians(10.0), 14.6,
                                             0.0 if sim.parallel else
-                                            wrap(self._pan(slot) + (0.0 if cup == "A" else math.pi))])
+                                            wrap(ball_plane_pan(sim, slot) + (0.0 if cup == "A" else math.pi))])
                   for cup in "AB" for slot in (0, 1)}
         flights: list[Flight] = []
         self.flights = flights
