@@ -197,18 +197,23 @@ class FlightEKF:
         H[:, 0:3] = Hc @ self.R
         return z, H
 
-    def update(self, t: float, z_meas) -> float:
-        """Fuse one detection (u, v, r) taken at ``t``; returns its squared Mahalanobis distance."""
+    def update(self, t: float, z_meas, *, occluded: bool = False) -> float:
+        """Fuse one detection (u, v, r) taken at ``t``; returns its squared Mahalanobis
+        distance. An ``occluded`` detection (measured from part of its rim) is trusted 3×
+        less in its centre and 5× less in its radius: the rim fit's errors measured on
+        blurred balls over clutter are ~1 px and ~0.5 px."""
         self.predict(t)
         z, H = self.measurement()
-        S = H @ self.P @ H.T + self.Rm
+        Rm = self.Rm * np.array([9.0, 9.0, 25.0]) if occluded else self.Rm
+        z_meas = tuple(z_meas)[:3]
+        S = H @ self.P @ H.T + Rm
         y = np.asarray(z_meas, float) - z
         Si = np.linalg.inv(S)
         d2 = float(y @ Si @ y)
         K = self.P @ H.T @ Si
         self.x = self.x + K @ y
         I_KH = np.eye(8) - K @ H
-        self.P = I_KH @ self.P @ I_KH.T + K @ self.Rm @ K.T
+        self.P = I_KH @ self.P @ I_KH.T + K @ Rm @ K.T
         self.n_updates += 1
         return d2
 

@@ -31,7 +31,8 @@ from eyehand.juggle.planner import (RunToRun, ThrowModel, ThrowTarget, arm_angle
 from eyehand.juggle.plant import AxisPlant
 from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
 from eyehand.juggle.spec import PID_DESIGN
-from eyehand.juggle.tracker import TrackerConfig, associate
+from eyehand.juggle.calibration import calibrated_tracker
+from eyehand.juggle.tracker import associate, clutter_mask
 from eyehand.juggle.velocity import AlphaBetaVelocity
 from eyehand.juggle.wind import Wind, WindConfig
 
@@ -121,12 +122,15 @@ class Flight:
     free_state: tuple | None = None
     true_landing: tuple | None = None
     contact_arm: tuple | None = None
+    pass_error: tuple | None = None
+    path: deque = field(default_factory=lambda: deque(maxlen=400))  # true (t, p), last 0.4 s
 
     def summary(self) -> dict:
         return {"index": self.index, "ball": self.ball, "thrower": self.thrower, "catcher": self.catcher,
                 "t_release": self.t_release, "origin": self.origin, "slot": self.slot, "outcome": self.outcome,
                 "frames": self.frames, "u": list(self.u) if self.u is not None else None,
                 "observed_error": self.observed_error, "true_error": self.true_error,
+                "pass_error": self.pass_error,
                 "ball_hit": self.ball_hit, "swaps": self.swaps, "contact_gap": self.contact_gap,
                 "final_error": self.final_error, "true_landing": self.true_landing,
                 "contact_arm": self.contact_arm,
@@ -293,9 +297,26 @@ class SimResult:
     learning: list
     tracking: dict
     drop_causes: dict
+    pass_error_m: dict = field(default_factory=dict)
+    pass_time_error_s: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"schema_version": 1, **asdict(self)}
+
+
+def closest_pass(path, p, t_pred: float) -> tuple[float, float]:
+    """How a predicted catch (point ``p``, time ``t_pred``) misses a true ball path
+    [(t, (x, y, z))]: the distance of the path's closest approach to ``p`` (the miss a cup
+    waiting at ``p`` sees) and ``t_pred`` minus the time of that approach (signed; > 0 when
+    the prediction is late). The path is taken as straight between its samples."""
+    T = np.asarray([a for a, _ in path], float)
+    X = np.asarray([b for _, b in path], float)
+    d = X[1:] - X[:-1]
+    w = np.asarray(p, float) - X[:-1]
+    u = np.clip(np.einsum("ij,ij->i", w, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-18), 0.0, 1.0)
+    dist = np.linalg.norm(w - u[:, None] * d, axis=1)
+    i = int(np.argmin(dist))
+    return float(dist[i]), float(t_pred - (T[i] + u[i] * (T[i + 1] - T[i])))
 
 
 def _stats(x) -> dict:
@@ -327,7 +348,11 @@ class JuggleSim:
         bg = make_background(cam.width, cam.height, clutter=sim.clutter, seed=seed)
         self.renderer = BallRenderer(cam, c_T_w, bg, radius=self.cfg.ball.radius,
                                      noise_sigma=sim.pixel_noise, seed=seed)
-        self.tracker_cfg = TrackerConfig()
+        # the report's image masking (ball-coloured background, from a frame of the empty
+        # scene) and its free-fall test, here fitting the radius bias
+        self.clutter = clutter_mask(self.renderer.render([]))
+        self.tracker_cfg = calibrated_tracker(self.renderer, self.cfg.ball, exposure=sim.exposure,
+                                              clutter=self.clutter)
         self.k_model = self.cfg.ball.k * sim.model_cd_scale
         self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
         # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of
@@ -639,7 +664,7 @@ class JuggleSim:
                             uv = np.asarray(zm[:2])
                             if np.linalg.norm(uv - other[:2]) < np.linalg.norm(uv - own[:2]):
                                 f.swaps += 1
-                        f.ekf.update(t_mid, zm)
+                        f.ekf.update(t_mid, zm[:3], occluded=zm[3])
                         f.estimates.append((t_mid, f.ekf.x.copy(), zm))
                         f.frames += 1
                         detections += 1
@@ -657,6 +682,7 @@ class JuggleSim:
                     active.remove(f)
                     continue
                 p_true = states[f.ball][0]
+                f.path.append((t, tuple(p_true)))
                 last_pred = f.predictions[-1][1] if f.predictions else f.t_release + T
                 # score 150 ms after the catch, or once the catching cup starts its next
                 # throw (short dwells start the windup sooner): is the ball resting in the cup?
@@ -668,6 +694,7 @@ class JuggleSim:
                     v_true = states[f.ball][1]
                     ok = (np.linalg.norm(np.asarray(p_true) - seat) < 0.045 and np.linalg.norm(v_true) < 1.5)
                     self._score(f, true_k, w_true)
+                    f.path.clear()  # only needed for scoring
                     if not ok:
                         f.cause = classify_drop(f, self.cfg.arm.cup_inner_radius)
                     if ok:
@@ -716,17 +743,20 @@ class JuggleSim:
                 causes[fl.cause] = causes.get(fl.cause, 0) + 1
         pred_err = [fl.true_error[0] for fl in flights if fl.true_error]
         time_err = [fl.true_error[1] for fl in flights if fl.true_error]
+        pass_err = [fl.pass_error[0] for fl in flights if fl.pass_error]
+        pass_time = [abs(fl.pass_error[1]) for fl in flights if fl.pass_error]
         self.flights = flights
         return SimResult(
             sim.to_dict(), self.seed, catches, drops, feeds, throws, longest,
             _stats(pred_err), _stats(time_err), self.restitution, _time.perf_counter() - wall0,
             [fl.summary() for fl in flights], self.r2r.history,
-            {"frames": frames_seen, "detections": detections}, causes)
+            {"frames": frames_seen, "detections": detections}, causes, _stats(pass_err), _stats(pass_time))
 
     def _associate(self, img, live) -> dict:
         """Detections for the flights in ``live`` [(flight, predicted (u, v, r))], by flight
         index (see :func:`eyehand.juggle.tracker.associate`)."""
-        return associate(img, [(f.index, z, f.ekf.gate) for f, z in live], self.tracker_cfg, camera=self.cam)
+        return associate(img, [(f.index, z, f.ekf.gate) for f, z in live], self.tracker_cfg, camera=self.cam,
+                         clutter=self.clutter)
 
     def _score(self, f: Flight, true_k: float, w_true) -> None:
         """Compare the prediction made ``horizon`` before the true catch with the true
@@ -766,4 +796,13 @@ class JuggleSim:
         before = [pr for pr in f.predictions if pr[0] <= c.t - sim.horizon]
         if before and f.contact_state is not None:
             _, tc, pc = before[-1]
+            # against where and when the ball crosses the cups' sphere ...
             f.true_error = (float(np.linalg.norm(np.asarray(pc) - np.asarray(c.p))), abs(tc - c.t))
+            # ... and against its whole path: the recorded one until 40 ms before the first
+            # touch, then the free flight it would have flown on
+            path = [(tp, pp) for tp, pp in f.path if tp <= t0]
+            s, tp = tuple(p0) + tuple(v0), t0
+            for _ in range(150):
+                s, tp = rk4_step(s, 0.001, true_k, 9.81, w_true[0], w_true[1]), tp + 0.001
+                path.append((tp, s[:3]))
+            f.pass_error = closest_pass(path, pc, tc)

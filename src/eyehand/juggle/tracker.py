@@ -53,7 +53,9 @@ class BallDetection:
 
     ``centre`` (u, v) px at mid-exposure; ``radius`` px (blur-robust, bias-corrected);
     ``raw_radius`` the equal-area radius of the thresholded blob; ``blur`` the streak length
-    L px; ``depth`` Z = f R / r in m; ``c_P`` the camera-frame point (m).
+    L px; ``depth`` Z = f R / r in m; ``c_P`` the camera-frame point (m); ``occluded`` when
+    the ball overlapped ball-coloured background and was measured from its visible rim
+    (see :func:`clutter_mask`).
     """
 
     centre: tuple[float, float]
@@ -63,6 +65,7 @@ class BallDetection:
     depth: float
     c_P: tuple[float, float, float]
     circularity: float
+    occluded: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -90,16 +93,93 @@ def _measure(blob: Blob, cfg: TrackerConfig, camera: PinholeCamera | None) -> Ba
     cap = 4 * math.pi * (math.pi * r_raw**2 + 2 * r_raw * L) / (2 * math.pi * r_raw + 2 * L) ** 2
     if blob.circularity < 0.8 * cap:
         return None
+    return _detection(blob.centre, r, blob.radius, L, blob.circularity, cfg, camera)
+
+
+def _detection(centre, r, raw_r, L, circularity, cfg, camera, occluded=False) -> BallDetection:
     depth = math.nan
     c_P = (math.nan,) * 3
     if camera is not None:
         depth = camera.fx * cfg.ball_radius / r
-        c_P = tuple(float(x) for x in camera.unproject([blob.centre], depth)[0])
-    return BallDetection(blob.centre, r, blob.radius, L, depth, c_P, blob.circularity)
+        c_P = tuple(float(x) for x in camera.unproject([centre], depth)[0])
+    return BallDetection(tuple(float(c) for c in centre), float(r), float(raw_r), float(L), depth, c_P,
+                         float(circularity), occluded)
+
+
+def clutter_mask(background: np.ndarray, cfg: TrackerConfig | None = None, *, grow: int = 2) -> np.ndarray:
+    """The pixels of an empty-scene frame that pass the ball's colour threshold, grown by
+    ``grow`` px: the report's "image masking". The report found that a background object
+    of the ball's colour breaks the threshold and painted the background dark; with this
+    mask :func:`detect_balls` ignores such objects, and a ball passing over one is measured
+    from the part of its rim that is not next to it.
+
+    Returns an (H, W) uint8 mask, 255 on clutter.
+    """
+    cfg = cfg or TrackerConfig()
+    m = hsv_mask(background, cfg.lower, cfg.upper)
+    if grow > 0:
+        m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1, 2 * grow + 1)))
+    return m
+
+
+def _rim_circle(fg: np.ndarray, near_clutter: np.ndarray, offset, cfg: TrackerConfig,
+                camera: PinholeCamera | None) -> BallDetection | None:
+    """A ball partly hidden by clutter: a least-squares (Kåsa) circle through the points of
+    its outer contours that are neither next to the clutter nor on the window's edge."""
+    contours, _ = cv2.findContours(fg, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    # all sizeable pieces: a ball across a bar shows as two caps, one each side
+    pieces = [c.reshape(-1, 2) for c in contours if len(c) >= 6]
+    if not pieces:
+        return None
+    c = np.concatenate(pieces)
+    h, w = fg.shape
+    keep = (near_clutter[c[:, 1], c[:, 0]] == 0) & (c[:, 0] > 0) & (c[:, 1] > 0) & (c[:, 0] < w - 1) & (c[:, 1] < h - 1)
+    pts = c[keep].astype(float)
+    if len(pts) < 12:
+        return None
+    A = np.c_[2 * pts, np.ones(len(pts))]
+    sol, *_ = np.linalg.lstsq(A, (pts**2).sum(1), rcond=None)
+    cx, cy = sol[0], sol[1]
+    r_fit = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
+    resid = np.abs(np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r_fit)
+    # enough of the rim (a third of the circumference), and round: the fit is only as good as
+    # the arc it sees, and a ball-coloured crescent or bar corner is not a ball's rim
+    if len(pts) < 2 * math.pi * r_fit / 3 or float(np.sqrt((resid**2).mean())) > 0.8:
+        return None
+    # the contour runs through the boundary pixels' centres, half a pixel inside the edge
+    r = cfg.bias_scale * (r_fit + 0.5) + cfg.bias_offset
+    if not (cfg.min_radius <= r <= cfg.max_radius):
+        return None
+    centre = (cx + offset[0], cy + offset[1])
+    return _detection(centre, r, r_fit + 0.5, 0.0, math.nan, cfg, camera, occluded=True)
+
+
+def _detect_beside_clutter(bgr, roi, clutter, cfg: TrackerConfig, camera) -> BallDetection | None:
+    """The ball in window ``roi`` with the clutter pixels taken out: measured as usual when
+    it does not touch them, from its visible rim when it does."""
+    H, W = bgr.shape[:2]
+    x, y, w, h = roi
+    x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, W), min(y + h, H)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return None
+    cl = clutter[y0:y1, x0:x1]
+    fg = cv2.bitwise_and(hsv_mask(bgr[y0:y1, x0:x1], cfg.lower, cfg.upper), cv2.bitwise_not(cl))
+    blobs = find_blobs(fg, min_area=4.0)
+    if not blobs:
+        return None
+    b = blobs[0]
+    bx, by, bw, bh = b.bbox
+    near = cv2.dilate(cl, np.ones((3, 3), np.uint8))
+    if near[by:by + bh, bx:bx + bw][fg[by:by + bh, bx:bx + bw] > 0].any():
+        return _rim_circle(fg, near, (x0, y0), cfg, camera)
+    if bx <= 0 or by <= 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0:
+        return None  # cut by the window or the image border
+    b = replace(b, centre=(b.centre[0] + x0, b.centre[1] + y0), bbox=(bx + x0, by + y0, bw, bh))
+    return _measure(b, cfg, camera)
 
 
 def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: PinholeCamera | None = None,
-                 rois=None, max_balls: int = 4) -> list[BallDetection]:
+                 rois=None, max_balls: int = 4, clutter: np.ndarray | None = None) -> list[BallDetection]:
     """Ball detections in one BGR frame, best (largest) first.
 
     Parameters
@@ -110,16 +190,23 @@ def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: P
         When given, each detection carries its depth and camera-frame point.
     rois : sequence of (x, y, w, h), optional
         Search only these windows (tracking mode); otherwise the decimated full frame.
+    clutter : (H, W) uint8 ndarray, optional
+        Ball-coloured background to ignore, from :func:`clutter_mask`.
     """
     cfg = cfg or TrackerConfig()
     if bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8:
         raise ValueError(f"bgr must be an (H, W, 3) uint8 image, got {bgr.shape} {bgr.dtype}")
     H, W = bgr.shape[:2]
+    if clutter is not None and clutter.shape != (H, W):
+        raise ValueError(f"clutter mask must be {(H, W)}, got {clutter.shape}")
     m = cfg.margin
     if rois is None:
         d = max(1, int(cfg.decimate))
         small = cv2.resize(bgr, (W // d, H // d), interpolation=cv2.INTER_NEAREST) if d > 1 else bgr
-        coarse = find_blobs(hsv_mask(small, cfg.lower, cfg.upper), min_area=2.0)
+        coarse_mask = hsv_mask(small, cfg.lower, cfg.upper)
+        if clutter is not None:
+            coarse_mask[clutter[::d, ::d][:coarse_mask.shape[0], :coarse_mask.shape[1]] > 0] = 0
+        coarse = find_blobs(coarse_mask, min_area=2.0)
         rois = []
         for b in coarse:
             if b.radius * d > cfg.max_radius * 1.3 or (b.radius + 1.0) * d < cfg.min_radius:
@@ -130,6 +217,13 @@ def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: P
             rois.append((x * d - m - d, y * d - m - d, (w + 2) * d + 2 * m, (h + 2) * d + 2 * m))
     found: list[BallDetection] = []
     for roi in rois:
+        if clutter is not None:
+            x, y, w, h = (int(v) for v in roi)
+            if clutter[max(y, 0):max(y + h, 0), max(x, 0):max(x + w, 0)].any():
+                det = _detect_beside_clutter(bgr, (x, y, w, h), clutter, cfg, camera)
+                if det is not None and all(math.dist(det.centre, f.centre) > 1.0 for f in found):
+                    found.append(det)
+                continue
         blobs = color_blobs(bgr, cfg.lower, cfg.upper, roi=roi, min_area=4.0)
         for b in blobs[:1]:
             x, y, w, h = b.bbox
@@ -150,7 +244,7 @@ def detect_balls(bgr: np.ndarray, cfg: TrackerConfig | None = None, *, camera: P
 
 
 def associate(bgr: np.ndarray, tracks, cfg: TrackerConfig | None = None, *,
-              camera: PinholeCamera | None = None, gate: float = 40.0) -> dict:
+              camera: PinholeCamera | None = None, gate: float = 40.0, clutter: np.ndarray | None = None) -> dict:
     """Give each tracked ball at most one detection in frame ``bgr``.
 
     ``tracks`` is a sequence of (key, predicted (u, v, r) px, gate_fn), gate_fn((u, v, r))
@@ -160,7 +254,8 @@ def associate(bgr: np.ndarray, tracks, cfg: TrackerConfig | None = None, *,
     detection, so two balls never share (or swap onto) one blob. Two balls whose predicted
     images overlap make one merged blob that fits neither: both get nothing that frame
     (they coast on their flight models) and re-acquire through the gate once apart.
-    Returns {key: (u, v, r)}.
+    ``clutter`` is passed to :func:`detect_balls`. Returns {key: (u, v, r, occluded)}
+    (see :attr:`BallDetection.occluded`).
     """
     tracks = list(tracks)
     if not tracks:
@@ -169,7 +264,7 @@ def associate(bgr: np.ndarray, tracks, cfg: TrackerConfig | None = None, *,
     for _, z, _ in tracks:
         half = int(2.5 * z[2] + 18)
         rois.append((int(z[0]) - half, int(z[1]) - half, 2 * half, 2 * half))
-    dets = detect_balls(bgr, cfg, camera=camera, rois=rois)
+    dets = detect_balls(bgr, cfg, camera=camera, rois=rois, clutter=clutter)
     blocked = set()
     for i in range(len(tracks)):
         for j in range(i + 1, len(tracks)):
@@ -183,7 +278,7 @@ def associate(bgr: np.ndarray, tracks, cfg: TrackerConfig | None = None, *,
             if i not in blocked:
                 g = gate_fn(zm)
                 if g < gate:
-                    pairs.append((g, i, k, zm))
+                    pairs.append((g, i, k, zm + (d.occluded,)))
     out, used_t, used_d = {}, set(), set()
     for _, i, k, zm in sorted(pairs, key=lambda p: p[0]):
         if i not in used_t and k not in used_d:
@@ -193,20 +288,25 @@ def associate(bgr: np.ndarray, tracks, cfg: TrackerConfig | None = None, *,
     return out
 
 
-def calibrate_radius_bias(frames, true_radii, cfg: TrackerConfig | None = None) -> TrackerConfig:
+def calibrate_radius_bias(frames, true_radii, cfg: TrackerConfig | None = None, *,
+                          clutter: np.ndarray | None = None) -> TrackerConfig:
     """Fit the threshold bias r_true = s r + o from frames of single balls of known
-    image radius (in the lab: a ball at known heights, the report's reference radius).
+    image radius (in the lab: a ball at known heights, the report's reference radius, or
+    in free fall, whose path is known in closed form, for blurred frames).
 
     Parameters
     ----------
     frames : sequence of (H, W, 3) uint8 ndarrays, one ball each
     true_radii : sequence of float, px
+    clutter : (H, W) uint8 ndarray, optional
+        The scene's ball-coloured background (:func:`clutter_mask`); frames where the ball
+        overlaps it are left out (its rim fit has a bias of its own).
     """
     cfg = replace(cfg or TrackerConfig(), bias_scale=1.0, bias_offset=0.0, min_circularity=0.0)
     rows, target = [], []
     for img, r_true in zip(frames, true_radii):
-        dets = detect_balls(img, cfg, max_balls=1)
-        if dets:
+        dets = detect_balls(img, cfg, max_balls=1, clutter=clutter)
+        if dets and not dets[0].occluded:
             rows.append([dets[0].radius, 1.0])
             target.append(r_true)
     if len(rows) < 3:
