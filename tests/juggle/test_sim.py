@@ -34,6 +34,11 @@ def test_first_throw_is_caught_and_predicted():
     # the 300 ms-ahead catch prediction against the true free flight: the literature's
     # 2 cm / 5 ms bar
     assert first.true_error[0] < 0.02 and first.true_error[1] < 0.005
+    # the true sphere crossing lies on the ball's path, so the path passes the predicted
+    # point at least that close; and a caught ball came within the capture radius (the
+    # opening less the ball's radius) of a reachable seat
+    assert first.pass_error[0] <= first.true_error[0] + 1e-4
+    assert first.seat_miss < cfg.arm.cup_inner_radius - cfg.ball.radius
 
 
 def test_bad_config():

@@ -116,6 +116,11 @@ def test_classify_drop_order():
     assert classify_drop(f, 0.05) == "bounce-out"
     f.final_error = 0.04
     assert classify_drop(f, 0.05) == "wrong catch point"
+    # a path that passed 31 mm from every reachable seat: out of reach at 30 mm capture,
+    # not when the capture is wider (or unknown)
+    f.seat_miss = 0.031
+    assert classify_drop(f, 0.05, 0.03) == "out of reach"
+    assert classify_drop(f, 0.05, 0.035) == classify_drop(f, 0.05) == "wrong catch point"
     f.swaps = 1
     assert classify_drop(f, 0.05) == "tracker swap"
     f.ball_hit = True

@@ -118,12 +118,13 @@ def _sim(args) -> int:
         p = Path(args.plots) / f"juggle_sim_seed{args.seed}_{args.wind}.png"
         sim_plots(res, p)
         out["plot"] = str(p)
-    pe, te = res.prediction_error_m, res.prediction_time_error_s
+    pe, te = res.pass_error_m, res.pass_time_error_s
     text = (f"{args.duration:g} s, {args.balls} balls, wind {args.wind} {args.wind_speed:g} m/s, seed {args.seed}: "
             f"{res.catches} catches, {res.drops} drops, longest run {res.longest_run}, {res.throws} throws; "
-            f"catch prediction at {cfg.horizon * 1000:.0f} ms: median {1000 * pe.get('median', math.nan):.1f} mm / "
-            f"p95 {1000 * pe.get('p95', math.nan):.1f} mm, time median {1000 * te.get('median', math.nan):.1f} ms / "
-            f"p95 {1000 * te.get('p95', math.nan):.1f} ms; wall time {res.wall_time_s:.0f} s"
+            f"catch prediction at {cfg.horizon * 1000:.0f} ms: the ball passes it at median "
+            f"{1000 * pe.get('median', math.nan):.1f} mm / p95 {1000 * pe.get('p95', math.nan):.1f} mm, "
+            f"time median {1000 * te.get('median', math.nan):.1f} ms / p95 {1000 * te.get('p95', math.nan):.1f} ms; "
+            f"wall time {res.wall_time_s:.0f} s"
             + ("; drops: " + ", ".join(f"{k} {v}" for k, v in sorted(res.drop_causes.items(), key=lambda kv: -kv[1]))
                if res.drop_causes else ""))
     if not args.json:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eyehand.juggle.config import JugglerConfig
-from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state
+from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state, seat_distance
 from eyehand.juggle.sim import SimConfig, throw_target
 
 N_HEADINGS = 24  # mean-wind headings the flights are spread over (the sim draws one per seed)
@@ -76,38 +76,6 @@ def _fly(p, v, wind_fn, k, g, dt, n_steps):
         v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
         out[i + 1] = p
     return out
-
-
-def seat_distance(p, L: float, phi_centre, tilt_travel: float, pan_travel: float):
-    """Distance from ball centres to the nearest seat the catching cup can reach.
-
-    Seats lie on the sphere |x| = L at azimuth within ``pan_travel`` of ``phi_centre`` (0
-    for cup A, π for cup B, in the virtual angles of :mod:`eyehand.juggle.planner`) and
-    elevation within ±``tilt_travel`` (< π/2). Exact: for any seat elevation the nearest
-    azimuth is the ball's, clamped to the travel; with the azimuth gap Δ that leaves, the
-    nearest elevation maximises sin θ sin θ' + cos θ cos θ' cos Δ, i.e. θ' = atan2(sin θ,
-    cos θ cos Δ), clamped.
-
-    Parameters
-    ----------
-    p : (..., 3) array
-        Ball centres, m, pivot frame.
-
-    Returns
-    -------
-    (...) array
-        Distance, m.
-    """
-    p = np.asarray(p, float)
-    r = np.linalg.norm(p, axis=-1)
-    phi = np.arctan2(p[..., 1], p[..., 0])
-    dphi = (phi - phi_centre + np.pi) % (2 * np.pi) - np.pi
-    gap = dphi - np.clip(dphi, -pan_travel, pan_travel)
-    phi_s = phi - gap
-    th = np.arcsin(np.clip(p[..., 2] / np.maximum(r, 1e-12), -1.0, 1.0))
-    th_s = np.clip(np.arctan2(np.sin(th), np.cos(th) * np.cos(gap)), -tilt_travel, tilt_travel)
-    seat = L * np.stack([np.cos(th_s) * np.cos(phi_s), np.cos(th_s) * np.sin(phi_s), np.sin(th_s)], axis=-1)
-    return np.linalg.norm(p - seat, axis=-1)
 
 
 def _closest(path, desc, L, phi_centre, tilt_travel, pan_travel, sub: int = 16):

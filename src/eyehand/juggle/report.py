@@ -95,6 +95,7 @@ def sim_summary(results: list) -> dict:
     """Pool several :class:`~eyehand.juggle.sim.SimResult` (one per seed)."""
     pe = [f["true_error"][0] for r in results for f in r.flights if f["true_error"]]
     te = [f["true_error"][1] for r in results for f in r.flights if f["true_error"]]
+    passes = [f["pass_error"] for r in results for f in r.flights if f.get("pass_error")]
 
     def st(x):
         x = np.asarray(x, float)
@@ -103,6 +104,7 @@ def sim_summary(results: list) -> dict:
             "drops": [r.drops for r in results], "longest_run": [r.longest_run for r in results],
             "throws": [r.throws for r in results], "wall_time_s": [r.wall_time_s for r in results],
             "prediction_error_m": st(pe), "prediction_time_error_s": st(te),
+            "pass_error_m": st([e[0] for e in passes]), "pass_time_error_s": st([abs(e[1]) for e in passes]),
             "drop_causes": [r.drop_causes for r in results]}
 
 
@@ -110,7 +112,9 @@ def learning_curve(result) -> dict:
     """Per learner (cup and ball plane: "A0", "A1", "B0", "B1"), the norm of the
     tracker-observed (radial, lateral) landing miss of each of its throws, in order, and
     the throw from which the next five stay within twice the noise floor (median of the
-    second half)."""
+    second half). Strict for one run: for pure noise 5 % of misses exceed twice their
+    median, so a converged learner fails it at a given throw 1 − 0.95⁵ ≈ 23 % of the time;
+    :func:`eyehand.juggle.summary.learning_ensemble` averages over runs instead."""
     out = {}
     for key in ("A0", "A1", "B0", "B1"):
         e = [math.hypot(f["observed_error"][0], f["observed_error"][1]) for f in result.flights
@@ -133,12 +137,16 @@ def sim_plots(result, path) -> None:
     import matplotlib.pyplot as plt
 
     fl = result.flights
-    pe = [1000 * f["true_error"][0] for f in fl if f["true_error"]]
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    pe = [1000 * f["pass_error"][0] for f in fl if f.get("pass_error")]
+    pt = [1000 * f["pass_error"][1] for f in fl if f.get("pass_error")]
+    fig, ax = plt.subplots(1, 3, figsize=(14, 3.6))
     if pe:
         ax[0].hist(pe, bins=30)
-    ax[0].set_xlabel("catch-point prediction error at 300 ms (mm)")
+        ax[2].hist(pt, bins=30)
+    ax[0].set_xlabel("how far the ball passes the catch predicted 300 ms ahead (mm)")
     ax[0].set_ylabel("flights")
+    ax[2].set_xlabel("predicted minus true catch time (ms)")
+    ax[2].set_ylabel("flights")
     for cup, c in (("A", "C0"), ("B", "C1")):
         e = [(f["t_release"], 1000 * f["observed_error"][0], 1000 * f["observed_error"][1]) for f in fl
              if f["origin"] == "throw" and f["thrower"] == cup and f["observed_error"]]

@@ -26,7 +26,7 @@ from eyehand.juggle.controllers import PID
 from eyehand.juggle.design import design_pid
 from eyehand.juggle.estimator import FlightEKF, predict_crossing, predict_plane, rk4_step
 from eyehand.juggle.identify import Identification, identify
-from eyehand.juggle.planner import (RunToRun, ThrowModel, ThrowTarget, arm_angles, crossing_angles,
+from eyehand.juggle.planner import (RunToRun, ThrowModel, ThrowTarget, arm_angles, crossing_angles, seat_distance,
                                     release_state, virtual_angles, wrap)
 from eyehand.juggle.plant import AxisPlant
 from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
@@ -123,6 +123,7 @@ class Flight:
     true_landing: tuple | None = None
     contact_arm: tuple | None = None
     pass_error: tuple | None = None
+    seat_miss: float | None = None
     path: deque = field(default_factory=lambda: deque(maxlen=400))  # true (t, p), last 0.4 s
 
     def summary(self) -> dict:
@@ -130,16 +131,18 @@ class Flight:
                 "t_release": self.t_release, "origin": self.origin, "slot": self.slot, "outcome": self.outcome,
                 "frames": self.frames, "u": list(self.u) if self.u is not None else None,
                 "observed_error": self.observed_error, "true_error": self.true_error,
-                "pass_error": self.pass_error,
+                "pass_error": self.pass_error, "seat_miss": self.seat_miss,
                 "ball_hit": self.ball_hit, "swaps": self.swaps, "contact_gap": self.contact_gap,
                 "final_error": self.final_error, "true_landing": self.true_landing,
                 "contact_arm": self.contact_arm,
                 "last_prediction": list(self.predictions[-1][1:2]) + list(self.predictions[-1][2]) if self.predictions else None, "landing_miss": self.landing_miss, "cause": self.cause}
 
 
-def classify_drop(f: Flight, cup_radius: float) -> str:
+def classify_drop(f: Flight, cup_radius: float, capture: float | None = None) -> str:
     """Why flight ``f`` was dropped, from the world's side (scoring only; first match wins):
-    it touched the other ball; the tracker fed it the other ball's image; the last catch
+    it touched the other ball; the tracker fed it the other ball's image; its path never
+    came within ``capture`` (the opening less the ball's radius) of a seat the catching cup
+    can reach within its travel, so no controller could have caught it; the last catch
     prediction was > 25 mm from where the ball really crossed the cups' sphere; it never
     touched a cup although the prediction was good (the cup could not get there: pan
     travel, or a landing outside the cups' reach); it first touched the cup more than the
@@ -149,6 +152,8 @@ def classify_drop(f: Flight, cup_radius: float) -> str:
         return "ball-ball collision"
     if f.swaps:
         return "tracker swap"
+    if capture is not None and f.seat_miss is not None and f.seat_miss > capture:
+        return "out of reach"
     if f.final_error is not None and f.final_error > 0.025:
         return "wrong catch point"
     if f.t_contact is None:
@@ -696,7 +701,8 @@ class JuggleSim:
                     self._score(f, true_k, w_true)
                     f.path.clear()  # only needed for scoring
                     if not ok:
-                        f.cause = classify_drop(f, self.cfg.arm.cup_inner_radius)
+                        f.cause = classify_drop(f, self.cfg.arm.cup_inner_radius,
+                                                self.cfg.arm.cup_inner_radius - self.cfg.ball.radius)
                     if ok:
                         f.outcome = "caught"
                         catches += 1
@@ -793,16 +799,19 @@ class JuggleSim:
             cz = predict_plane(t0, tuple(p0) + tuple(v0), nominal[2], true_k, 9.81, (w_true[0], w_true[1]), h=0.002)
             if cz is not None:
                 f.true_landing = tuple(float(x) for x in self.model.landing_error(cz, f.t_release, tgt))
+        # the ball's true path: the recorded one until t0, then the free flight it would
+        # have flown on had no cup been in the way
+        path = [(tp, pp) for tp, pp in f.path if tp <= t0]
+        s, tp = tuple(p0) + tuple(v0), t0
+        for _ in range(250):
+            s, tp = rk4_step(s, 0.001, true_k, 9.81, w_true[0], w_true[1]), tp + 0.001
+            path.append((tp, s[:3]))
+        # how close it came to a seat the catching cup can reach at all (its travel)
+        f.seat_miss = float(seat_distance(np.array([pp for _, pp in path]), L, 0.0 if f.catcher == "A" else math.pi,
+                                          self.cfg.tilt.travel, self.cfg.pan.travel).min())
         before = [pr for pr in f.predictions if pr[0] <= c.t - sim.horizon]
         if before and f.contact_state is not None:
             _, tc, pc = before[-1]
-            # against where and when the ball crosses the cups' sphere ...
+            # against where and when the ball crosses the cups' sphere, and against its path
             f.true_error = (float(np.linalg.norm(np.asarray(pc) - np.asarray(c.p))), abs(tc - c.t))
-            # ... and against its whole path: the recorded one until 40 ms before the first
-            # touch, then the free flight it would have flown on
-            path = [(tp, pp) for tp, pp in f.path if tp <= t0]
-            s, tp = tuple(p0) + tuple(v0), t0
-            for _ in range(150):
-                s, tp = rk4_step(s, 0.001, true_k, 9.81, w_true[0], w_true[1]), tp + 0.001
-                path.append((tp, s[:3]))
             f.pass_error = closest_pass(path, pc, tc)

@@ -14,14 +14,41 @@ def _true_errors(d: dict) -> list:
     return [f["true_error"] for f in d.get("flights", []) if f.get("true_error")]
 
 
+def _pass_errors(d: dict) -> list:
+    if "pass_errors" in d:
+        return d["pass_errors"]
+    return [f["pass_error"] for f in d.get("flights", []) if f.get("pass_error")]
+
+
 def compact(d: dict) -> dict:
     """A result without its per-flight log, keeping the scored (position, time) prediction
     errors so that pooled statistics can still be recomputed."""
     out = {k: v for k, v in d.items() if k != "flights"}
     out["true_errors"] = _true_errors(d)
+    out["pass_errors"] = _pass_errors(d)
     out["outcomes"] = {o: sum(f["outcome"] == o for f in d.get("flights", []))
                        for o in ("caught", "dropped", "empty", "flying")}
     return out
+
+
+def learning_ensemble(results: list, throws: int = 12) -> dict | None:
+    """The learning curve averaged over every learner of every run in ``results`` (JSON
+    dicts with ``learning``, as ``juggle sim --json`` writes): the mean and standard error
+    of the landing miss at each of the first ``throws`` throws; the noise floor, the mean
+    miss over the second halves; and the first throw from which the mean stays within two
+    standard errors of the floor. One run's curve is as noisy as its throws; the average
+    shows what the learning does. None if fewer than two runs have learning curves."""
+    curves = [v["errors_m"] for d in results for v in (d.get("learning") or {}).values()
+              if len(v.get("errors_m", [])) >= 2 * throws]
+    if len({id(d) for d in results if d.get("learning")}) < 2 or len(curves) < 2:
+        return None
+    E = np.array([c[:throws] for c in curves])
+    floor = float(np.mean([x for c in curves for x in c[len(c) // 2:]]))
+    mean, se = E.mean(axis=0), E.std(axis=0, ddof=1) / np.sqrt(len(E))
+    ok = mean <= floor + 2 * se
+    at = next((j for j in range(throws) if ok[j:].all()), None)
+    return {"runs": sum(1 for d in results if d.get("learning")), "curves": len(curves), "floor_m": floor,
+            "mean_m": mean.tolist(), "se_m": se.tolist(), "at_floor_from_throw": at}
 
 
 def summarize_runs(paths) -> tuple[dict, str]:
@@ -38,6 +65,7 @@ def summarize_runs(paths) -> tuple[dict, str]:
     errs = [e for _, d in runs for e in _true_errors(d)]
     pe = [e[0] for e in errs]
     te = [e[1] for e in errs]
+    passes = [e for _, d in runs for e in _pass_errors(d)]
 
     def st(x):
         x = np.asarray(x, float)
@@ -48,21 +76,25 @@ def summarize_runs(paths) -> tuple[dict, str]:
          "catches": d["catches"], "drops": d["drops"], "throws": d["throws"], "feeds": d["feeds"],
          "longest_run": d["longest_run"], "wall_time_s": d["wall_time_s"],
          "prediction_error_m": d["prediction_error_m"], "prediction_time_error_s": d["prediction_time_error_s"],
+         "pass_error_m": d.get("pass_error_m", {}), "pass_time_error_s": d.get("pass_time_error_s", {}),
          "drop_causes": d.get("drop_causes", {})}
-        for n, d in runs], "pooled_prediction_error_m": st(pe), "pooled_prediction_time_error_s": st(te)}
+        for n, d in runs], "pooled_prediction_error_m": st(pe), "pooled_prediction_time_error_s": st(te),
+        "pooled_pass_error_m": st([e[0] for e in passes]),
+        "pooled_pass_time_error_s": st([abs(e[1]) for e in passes])}
     causes: dict = {}
     for r in summary["runs"]:
         for k, v in r["drop_causes"].items():
             causes[k] = causes.get(k, 0) + v
     summary["pooled_drop_causes"] = dict(sorted(causes.items(), key=lambda kv: -kv[1]))
-    lines = ["| run | seed | sim s | wind | catches | drops | longest run | throws | pred. err median / p95 (mm) | time err median / p95 (ms) | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    def mp(x, scale=1000):
+        return f"{scale * x['median']:.1f} / {scale * x['p95']:.1f}" if x.get("n") else "–"
+    lines = ["| run | seed | sim s | wind | catches | drops | longest run | throws | path miss median / p95 (mm) "
+             "| path time median / p95 (ms) | sphere point median / p95 (mm) | sphere time median / p95 (ms) | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["runs"]:
-        p, t = r["prediction_error_m"], r["prediction_time_error_s"]
-        pm = f"{1000 * p['median']:.1f} / {1000 * p['p95']:.1f}" if p.get("n") else "–"
-        tm = f"{1000 * t['median']:.1f} / {1000 * t['p95']:.1f}" if t.get("n") else "–"
         lines.append(f"| {r['file']} | {r['seed']} | {r['duration']:g} | {r['wind']} | {r['catches']} | {r['drops']} | "
-                     f"{r['longest_run']} | {r['throws']} | {pm} | {tm} | {r['wall_time_s']:.0f} |")
+                     f"{r['longest_run']} | {r['throws']} | {mp(r['pass_error_m'])} | {mp(r['pass_time_error_s'])} | "
+                     f"{mp(r['prediction_error_m'])} | {mp(r['prediction_time_error_s'])} | {r['wall_time_s']:.0f} |")
     for n, d in runs:
         learn = d.get("learning") or {}
         rows = [(k, v) for k, v in learn.items() if v.get("errors_m")]
@@ -75,12 +107,30 @@ def summarize_runs(paths) -> tuple[dict, str]:
                 floor = f"{1000 * v['noise_floor_m']:.0f}" if "noise_floor_m" in v else "–"
                 conv = v.get("converged_at_throw")
                 lines.append(f"| {k} | {first} | {floor} | {'–' if conv is None else conv + 1} |")
+    ens = learning_ensemble([d for _, d in runs])
+    if ens:
+        summary["learning_ensemble"] = ens
+        lines += ["", f"Learning averaged over {ens['curves']} learners ({ens['runs']} runs × cups × ball planes): "
+                  f"mean landing miss per throw, mm (± standard error); noise floor = mean miss of the second "
+                  f"halves, {1000 * ens['floor_m']:.1f} mm:", "",
+                  "| throw | " + " | ".join(str(j + 1) for j in range(len(ens["mean_m"]))) + " |",
+                  "|---|" + "---|" * len(ens["mean_m"]),
+                  "| miss | " + " | ".join(f"{1000 * m:.0f} ± {1000 * e:.0f}" for m, e in zip(ens["mean_m"], ens["se_m"]))
+                  + " |", "",
+                  f"At the noise floor (within two standard errors, and staying there) from throw "
+                  f"{'–' if ens['at_floor_from_throw'] is None else ens['at_floor_from_throw'] + 1}."]
     if causes:
         lines += ["", "Drop causes, all runs (world-side classification, `juggle.sim.classify_drop`): "
                   + ", ".join(f"{k} {v}" for k, v in summary["pooled_drop_causes"].items()) + "."]
     P, T = summary["pooled_prediction_error_m"], summary["pooled_prediction_time_error_s"]
+    PP, PT = summary["pooled_pass_error_m"], summary["pooled_pass_time_error_s"]
+    if PP.get("n"):
+        lines += ["", f"Pooled catch prediction at the 300 ms horizon over {PP['n']} scored flights, against the "
+                  f"ball's path (how far it passes the predicted point, and when): miss median "
+                  f"{1000 * PP['median']:.1f} mm, p95 {1000 * PP['p95']:.1f} mm; time error median "
+                  f"{1000 * PT['median']:.1f} ms, p95 {1000 * PT['p95']:.1f} ms."]
     if P.get("n"):
-        lines += ["", f"Pooled catch-point prediction at the 300 ms horizon over {P['n']} scored flights: "
+        lines += ["", f"Against the point where the ball crosses the cups' sphere, over {P['n']} flights: "
                   f"position error median {1000 * P['median']:.1f} mm, p95 {1000 * P['p95']:.1f} mm; "
                   f"time error median {1000 * T['median']:.1f} ms, p95 {1000 * T['p95']:.1f} ms."]
     return summary, "\n".join(lines)
