@@ -100,3 +100,21 @@ def test_summarize_prints_the_learning_table(tmp_path, capsys):
     out = capsys.readouterr().out
     # misses in mm, and the 1-based throw from which it stays near the floor
     assert "| A0 | 100, 50, 12 | 10 | 2 |" in out and "| B1 |" not in out
+
+
+def test_learning_ensemble_by_hand():
+    from eyehand.juggle.summary import learning_ensemble
+
+    # 2 runs × 2 learners, 24 throws each: 60, 30 mm, then 10 or 11 mm for ever
+    def run(jitter):
+        return {"learning": {k: {"errors_m": [0.06, 0.03] + [0.010 + 0.001 * ((i + jitter) % 2) for i in range(22)]}
+                             for k in ("A0", "B1")}}
+    ens = learning_ensemble([run(0), run(1)])
+    assert ens["runs"] == 2 and ens["curves"] == 4
+    # second halves (throws 13–24) of every curve: half 10 mm, half 11 mm
+    assert ens["floor_m"] == pytest.approx(0.0105)
+    assert ens["mean_m"][0] == pytest.approx(0.06) and ens["se_m"][0] == pytest.approx(0.0)
+    # throw 3 on: four values 10, 11, 10, 11 (or 11, 10, …) mm, mean 10.5 = the floor
+    assert ens["mean_m"][2] == pytest.approx(0.0105) and ens["at_floor_from_throw"] == 2
+    # one run is not an ensemble
+    assert learning_ensemble([run(0)]) is None

@@ -138,3 +138,35 @@ def test_closest_pass_by_hand():
     assert d == pytest.approx(0.002, abs=1e-12) and dt == pytest.approx(0.0, abs=1e-12)
     d, _ = closest_pass(path, (0.2, 0.0, 0.0), 0.2)
     assert d == pytest.approx(0.1, abs=1e-12)
+
+
+def test_side_camera_pose_by_hand():
+    from eyehand.datasets.balls import side_camera
+
+    cam, T = side_camera(distance=1.0, height=0.2)
+    ren = BallRenderer(cam, T, make_background(seed=0))
+    # level with the camera, 1 m in front of it and 0.1 m to its right (world +x)
+    uv, r = ren.image_disc(np.array([[0.1, 0.0, 0.2]]))
+    assert uv[0] == pytest.approx([cam.cx + cam.fx * 0.1, cam.cy]) and r[0] == pytest.approx(cam.fx * 0.02)
+    # higher in the world is higher in the image (smaller v); nearer is bigger
+    uv2, r2 = ren.image_disc(np.array([[0.0, -0.2, 0.4]]))
+    assert uv2[0, 1] < cam.cy and r2[0] == pytest.approx(cam.fx * 0.02 / 0.8)
+
+
+def test_a_side_view_pins_the_height_the_overhead_radius_cannot():
+    from eyehand.datasets.balls import side_camera
+
+    # exact measurements. The overhead radius measures height only to
+    # σ_r Z² / (f R) ≈ 0.3 × 0.82² / (628 × 0.02) ≈ 16 mm. The side camera's v measures
+    # (z − h) / (y + d), so with y from the overhead centre (σ_px Z / f ≈ 0.5 mm) it gives
+    # z to about σ_px d / f ≈ 0.35 px × 1 m / 628 px ≈ 0.6 mm
+    side = side_camera(distance=1.0, height=0.2)
+    p = np.array([0.05, 0.0, 0.45])
+    sd_z = []
+    for views in ((0,), (0, 1)):
+        ekf = FlightEKF(CAM, C_T_W, BallConfig().k, more_views=[side])
+        ekf.start(0.0, p, (0, 0, 0), (0, 0), sigma_p=0.05)
+        for view in views:
+            ekf.update(0.0, ekf.measurement(view=view)[0], view=view)
+        sd_z.append(math.sqrt(ekf.P[2, 2]))
+    assert 0.008 < sd_z[0] < 0.03 and sd_z[1] < 0.001

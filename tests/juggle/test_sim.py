@@ -46,3 +46,14 @@ def test_bad_config():
         SimConfig(throw_interval=0.3, flight_time=0.86)
     with pytest.raises(ValueError, match="balls"):
         SimConfig(balls=3)
+
+
+def test_side_camera_times_the_catch_better():
+    # the report's proposed second camera, for height: the catch time predicted 300 ms
+    # ahead is then limited by the flight model, not by the overhead radius
+    cfg = JugglerConfig()
+    sim = JuggleSim(SimConfig(duration=1.7, balls=1, side_camera=True), seed=0, cfg=cfg, ident=exact_identification(cfg))
+    res = sim.run()
+    first = next(f for f in sim.flights if f.origin == "throw")
+    assert first.outcome == "caught" and abs(first.pass_error[1]) < 0.002
+    assert res.tracking["detections"] > 1.5 * first.frames  # both cameras saw it

@@ -47,6 +47,18 @@ def overhead_camera(height: float = 1.27, width: int = 640, image_height: int = 
     return cam, c_T_w
 
 
+def side_camera(distance: float = 1.0, height: float = 0.2, width: int = 640, image_height: int = 480,
+                hfov_deg: float = 54.0) -> tuple[PinholeCamera, np.ndarray]:
+    """The report's proposed second camera, for height: level, ``distance`` m from the
+    pivot on the −y side at ``height`` m, looking along +y (across the throws, which run
+    along x): camera x = world x, camera y = −world z, camera z = world y + distance."""
+    cam = PinholeCamera.from_fov(width, image_height, hfov_deg)
+    c_T_w = np.eye(4)
+    c_T_w[:3, :3] = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    c_T_w[:3, 3] = [0.0, height, distance]
+    return cam, c_T_w
+
+
 def make_background(width: int = 640, height: int = 480, *, clutter: int = 0, seed: int = 0,
                     ball_bgr=ORANGE_BGR) -> np.ndarray:
     """A dark, mildly textured background, optionally with ``clutter`` distractors.

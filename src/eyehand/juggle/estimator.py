@@ -135,10 +135,14 @@ class FlightEKF:
     """
 
     def __init__(self, camera: PinholeCamera, c_T_w, k: float, *, ball_radius: float = 0.02, g: float = 9.81,
-                 sigma_px: float = 0.35, sigma_r: float = 0.3, q_accel: float = 0.3, q_wind: float = 0.15):
-        self.cam, self.k, self.g = camera, float(k), float(g)
-        self.R = np.asarray(c_T_w, float)[:3, :3]
-        self.t_c = np.asarray(c_T_w, float)[:3, 3]
+                 sigma_px: float = 0.35, sigma_r: float = 0.3, q_accel: float = 0.3, q_wind: float = 0.15,
+                 more_views=()):
+        self.k, self.g = float(k), float(g)
+        # view 0 is (camera, c_T_w); ``more_views`` are further (camera, c_T_w) watching the
+        # same flight (the report's side camera), each fused with ``update(..., view=i)``
+        self.views = [(cam, np.asarray(T, float)[:3, :3], np.asarray(T, float)[:3, 3])
+                      for cam, T in [(camera, c_T_w), *more_views]]
+        self.cam, self.R, self.t_c = self.views[0]
         self.ball_radius = ball_radius
         self.Rm = np.diag([sigma_px**2, sigma_px**2, sigma_r**2])
         self.q_accel, self.q_wind = q_accel, q_wind
@@ -184,26 +188,27 @@ class FlightEKF:
             self.P = F @ self.P @ F.T + Q
         self.t = float(t)
 
-    def measurement(self, x=None):
-        """Predicted (u, v, r) and its 3×8 Jacobian."""
+    def measurement(self, x=None, view: int = 0):
+        """Predicted (u, v, r) in camera ``view`` and its 3×8 Jacobian."""
         x = self.x if x is None else x
-        c = self.R @ x[:3] + self.t_c
+        cam, R, t_c = self.views[view]
+        c = R @ x[:3] + t_c
         X, Y, Z = c
-        fx, fy = self.cam.fx, self.cam.fy
-        z = np.array([fx * X / Z + self.cam.cx, fy * Y / Z + self.cam.cy, fx * self.ball_radius / Z])
+        fx, fy = cam.fx, cam.fy
+        z = np.array([fx * X / Z + cam.cx, fy * Y / Z + cam.cy, fx * self.ball_radius / Z])
         Hc = np.array([[fx / Z, 0, -fx * X / Z**2], [0, fy / Z, -fy * Y / Z**2],
                        [0, 0, -fx * self.ball_radius / Z**2]])
         H = np.zeros((3, 8))
-        H[:, 0:3] = Hc @ self.R
+        H[:, 0:3] = Hc @ R
         return z, H
 
-    def update(self, t: float, z_meas, *, occluded: bool = False) -> float:
+    def update(self, t: float, z_meas, *, occluded: bool = False, view: int = 0) -> float:
         """Fuse one detection (u, v, r) taken at ``t``; returns its squared Mahalanobis
         distance. An ``occluded`` detection (measured from part of its rim) is trusted 3×
         less in its centre and 5× less in its radius: the rim fit's errors measured on
         blurred balls over clutter are ~1 px and ~0.5 px."""
         self.predict(t)
-        z, H = self.measurement()
+        z, H = self.measurement(view=view)
         Rm = self.Rm * np.array([9.0, 9.0, 25.0]) if occluded else self.Rm
         z_meas = tuple(z_meas)[:3]
         S = H @ self.P @ H.T + Rm
@@ -217,8 +222,8 @@ class FlightEKF:
         self.n_updates += 1
         return d2
 
-    def gate(self, z_meas) -> float:
-        z, H = self.measurement()
+    def gate(self, z_meas, view: int = 0) -> float:
+        z, H = self.measurement(view=view)
         S = H @ self.P @ H.T + self.Rm
         y = np.asarray(z_meas, float) - z
         return float(y @ np.linalg.solve(S, y))

@@ -17,10 +17,11 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import asdict, dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
-from eyehand.datasets.balls import BallRenderer, make_background, overhead_camera
+from eyehand.datasets.balls import BallRenderer, make_background, overhead_camera, side_camera
 from eyehand.juggle.config import JugglerConfig
 from eyehand.juggle.controllers import PID
 from eyehand.juggle.design import design_pid
@@ -69,6 +70,7 @@ class SimConfig:
     learn_time: bool = False
     q_accel: float = 0.05
     wind_gain: float = 0.003
+    side_camera: bool = False
     horizon: float = 0.3
     throw_accel: float = 340.0
     catch_pan_accel: float = 250.0
@@ -324,6 +326,18 @@ def closest_pass(path, p, t_pred: float) -> tuple[float, float]:
     return float(dist[i]), float(t_pred - (T[i] + u[i] * (T[i + 1] - T[i])))
 
 
+@dataclass
+class _View:
+    """One camera of the rig and what sees through it."""
+
+    cam: object
+    c_T_w: np.ndarray
+    renderer: BallRenderer
+    clutter: np.ndarray
+    tracker: object
+    buf: np.ndarray
+
+
 def _stats(x) -> dict:
     x = np.asarray([v for v in x if v is not None and np.isfinite(v)], float)
     if len(x) == 0:
@@ -347,17 +361,12 @@ class JuggleSim:
         self.world = JugglerWorld(self.cfg.arm, self.cfg.ball, sim.balls, restitution=e_set,
                                   cant=math.radians(sim.cup_cant_deg))
         self.wind = Wind(sim.wind, seed=seed)
-        cam, c_T_w = overhead_camera(self.cfg.arm.camera_height, self.cfg.arm.image_width,
-                                     self.cfg.arm.image_height, self.cfg.arm.camera_hfov_deg)
-        self.cam, self.c_T_w = cam, c_T_w
-        bg = make_background(cam.width, cam.height, clutter=sim.clutter, seed=seed)
-        self.renderer = BallRenderer(cam, c_T_w, bg, radius=self.cfg.ball.radius,
-                                     noise_sigma=sim.pixel_noise, seed=seed)
-        # the report's image masking (ball-coloured background, from a frame of the empty
-        # scene) and its free-fall test, here fitting the radius bias
-        self.clutter = clutter_mask(self.renderer.render([]))
-        self.tracker_cfg = calibrated_tracker(self.renderer, self.cfg.ball, exposure=sim.exposure,
-                                              clutter=self.clutter)
+        arm = self.cfg.arm
+        poses = [overhead_camera(arm.camera_height, arm.image_width, arm.image_height, arm.camera_hfov_deg)]
+        if sim.side_camera:
+            poses.append(side_camera(width=arm.image_width, image_height=arm.image_height, hfov_deg=arm.camera_hfov_deg))
+        self.views = [self._view(cam, c_T_w, seed + 7919 * i) for i, (cam, c_T_w) in enumerate(poses)]
+        self.cam, self.c_T_w = poses[0]
         self.k_model = self.cfg.ball.k * sim.model_cd_scale
         self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
         # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of
@@ -366,6 +375,21 @@ class JuggleSim:
         self.wind_estimate = np.zeros(2)
         self.catch_theta = math.radians(sim.catch_tilt_deg)
         self._J: dict = {}
+
+    def _view(self, cam, c_T_w, seed: int) -> _View:
+        """A camera with its own cluttered background, renderer, clutter mask (the report's
+        image masking, from a frame of the empty scene) and tracker, its radius bias
+        fitted on filmed tosses (the report's free-fall test)."""
+        bg = make_background(cam.width, cam.height, clutter=self.sim.clutter, seed=seed)
+        renderer = BallRenderer(cam, c_T_w, bg, radius=self.cfg.ball.radius, noise_sigma=self.sim.pixel_noise, seed=seed)
+        clutter = clutter_mask(renderer.render([]))
+        tracker = calibrated_tracker(renderer, self.cfg.ball, exposure=self.sim.exposure, clutter=clutter)
+        return _View(cam, c_T_w, renderer, clutter, tracker, bg.copy())
+
+    def _ekf(self) -> FlightEKF:
+        v = self.views
+        return FlightEKF(v[0].cam, v[0].c_T_w, self.k_model, q_accel=self.sim.q_accel,
+                         more_views=[(w.cam, w.c_T_w) for w in v[1:]])
 
     # ----------------------------------------------------------------- planning helpers
     def _target(self, thrower: str, slot: int) -> ThrowTarget:
@@ -467,7 +491,6 @@ class JuggleSim:
         frame_queue: deque = deque()
         next_frame = 1.0 / self.cfg.arm.fps
         frame_period = 1.0 / self.cfg.arm.fps
-        frame_buf = self.renderer.background.copy()
         k_next = 0
         throw = None  # the throw in progress: dict
         catch_for = None  # Flight the arm is catching
@@ -489,7 +512,7 @@ class JuggleSim:
                     world.place_ball(ball, p0)
                     parked.discard(ball)
                     f = Flight(len(flights), ball, "feed", catcher, t, "feed", slot=idx % 2)
-                    f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model, q_accel=sim.q_accel)
+                    f.ekf = self._ekf()
                     f.ekf.start(t, p0, (0, 0, 0), self.wind_estimate, sigma_p=0.02, sigma_v=0.05)
                     flights.append(f)
                     active.append(f)
@@ -552,7 +575,7 @@ class JuggleSim:
                                    slot=throw["k"] % 2, u=tuple(float(x) for x in throw["u"]))
                         f.J = throw["J"]
                         p_r, v_r = release_state(throw["u"], L, throw["phi_release"])
-                        f.ekf = FlightEKF(self.cam, self.c_T_w, self.k_model, q_accel=sim.q_accel)
+                        f.ekf = self._ekf()
                         f.ekf.start(t, p_r, v_r, self.wind_estimate)
                         flights.append(f)
                         if b is not None:
@@ -643,36 +666,41 @@ class JuggleSim:
                 if len(hist) > n_back:
                     paths = [np.array([hist[-1 - n_back][i], hist[-1][i]]) for i in range(len(states))
                              if i not in parked]
-                    img = self.renderer.render(paths, out=frame_buf).copy()
+                    imgs = [v.renderer.render(paths, out=v.buf).copy() for v in self.views]
                     truth = [np.asarray(hist[-1 - n_back // 2][i]) for i in range(len(states))]
-                    frame_queue.append((t + sim.latency, t_mid, img, truth))
+                    frame_queue.append((t + sim.latency, t_mid, imgs, truth))
                 next_frame += frame_period
             while frame_queue and frame_queue[0][0] <= t + 1e-9:
-                _, t_mid, img, truth = frame_queue.popleft()
+                _, t_mid, imgs, truth = frame_queue.popleft()
                 frames_seen += 1
-                live = []
-                for f in active:
-                    if f.outcome != "flying" or f.ekf is None or t_mid < f.t_release:
-                        continue
-                    f.ekf.predict(t_mid)
-                    z, _ = f.ekf.measurement()
-                    if 0 < z[2] < 200:
-                        live.append((f, z))
-                pairs = self._associate(img, live)
-                for f, z in live:
-                    zm = pairs.get(f.index)
-                    if zm is not None:
+                tracked = [f for f in active if f.outcome == "flying" and f.ekf is not None and t_mid >= f.t_release]
+                for vi, img in enumerate(imgs):
+                    live = []
+                    for f in tracked:
+                        f.ekf.predict(t_mid)
+                        z, _ = f.ekf.measurement(view=vi)
+                        if 0 < z[2] < 200:
+                            live.append((f, z))
+                    pairs = self._associate(img, live, vi)
+                    for f, z in live:
+                        zm = pairs.get(f.index)
+                        if zm is None:
+                            continue
                         if sim.balls == 2:
                             # scoring only: was the detection the other ball's?
-                            own = f.ekf.measurement(np.r_[truth[f.ball], np.zeros(5)])[0]
-                            other = f.ekf.measurement(np.r_[truth[1 - f.ball], np.zeros(5)])[0]
+                            own = f.ekf.measurement(np.r_[truth[f.ball], np.zeros(5)], view=vi)[0]
+                            other = f.ekf.measurement(np.r_[truth[1 - f.ball], np.zeros(5)], view=vi)[0]
                             uv = np.asarray(zm[:2])
                             if np.linalg.norm(uv - other[:2]) < np.linalg.norm(uv - own[:2]):
                                 f.swaps += 1
-                        f.ekf.update(t_mid, zm[:3], occluded=zm[3])
-                        f.estimates.append((t_mid, f.ekf.x.copy(), zm))
-                        f.frames += 1
+                        f.ekf.update(t_mid, zm[:3], occluded=zm[3], view=vi)
+                        if vi == 0:
+                            f.estimates.append((t_mid, f.ekf.x.copy(), zm))
+                            f.frames += 1
                         detections += 1
+                for f in tracked:
+                    if not (0 < f.ekf.measurement()[0][2] < 200):
+                        continue
                     c = f.ekf.crossing(L)
                     if c is not None:
                         f.predictions.append((t, c.t, c.p))
@@ -758,11 +786,12 @@ class JuggleSim:
             [fl.summary() for fl in flights], self.r2r.history,
             {"frames": frames_seen, "detections": detections}, causes, _stats(pass_err), _stats(pass_time))
 
-    def _associate(self, img, live) -> dict:
-        """Detections for the flights in ``live`` [(flight, predicted (u, v, r))], by flight
-        index (see :func:`eyehand.juggle.tracker.associate`)."""
-        return associate(img, [(f.index, z, f.ekf.gate) for f, z in live], self.tracker_cfg, camera=self.cam,
-                         clutter=self.clutter)
+    def _associate(self, img, live, view: int = 0) -> dict:
+        """Detections in camera ``view`` for the flights in ``live`` [(flight, predicted
+        (u, v, r))], by flight index (see :func:`eyehand.juggle.tracker.associate`)."""
+        v = self.views[view]
+        return associate(img, [(f.index, z, partial(f.ekf.gate, view=view)) for f, z in live], v.tracker,
+                         camera=v.cam, clutter=v.clutter)
 
     def _score(self, f: Flight, true_k: float, w_true) -> None:
         """Compare the prediction made ``horizon`` before the true catch with the true
