@@ -519,7 +519,11 @@ class JuggleSim:
                     pending_feeds.remove(fd)
                     feeds += 1
             # ---------------------------------------------------------------- schedule
-            t_k = t_start + k_next * h
+            # on the 1 ms control clock, as t is: 0.6 + k 0.43 in floating point lands a hair
+            # after its step for 7 % of k, and that release step then got the windup's
+            # acceleration instead of the release's deceleration: a 3 % faster, 40–60 mm long
+            # throw
+            t_k = round((t_start + k_next * h) / dt) * dt
             cup_k = PATTERN[k_next % 4]
             if throw is None and t >= t_k - plan_lead:
                 # plan throw k from the cup's current pose
