@@ -34,8 +34,8 @@ def toss_frames(renderer, ball: BallConfig, *, exposure: float, fps: float = 30.
         tr = simulate(p0, v0, 0.9, ball, method="rk4", dt=1e-3)
         for k in range(phases):
             for t in np.arange(exposure + k / (fps * phases), tr.t[-1], 1.0 / fps):
-                i1 = int(round(t / 1e-3))
-                i0, im = i1 - int(round(exposure / 1e-3)), i1 - int(round(exposure / 2e-3))
+                i1 = round(t / 1e-3)
+                i0, im = i1 - round(exposure / 1e-3), i1 - round(exposure / 2e-3)
                 if tr.p[i1, 2] < -0.1:
                     break
                 _, r = renderer.image_disc(tr.p[[im]])

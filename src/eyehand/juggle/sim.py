@@ -21,21 +21,41 @@ from functools import partial
 
 import numpy as np
 
-from eyehand.datasets.balls import BallRenderer, make_background, overhead_camera, side_camera
+from eyehand.datasets.balls import (
+    BallRenderer,
+    make_background,
+    overhead_camera,
+    side_camera,
+)
+from eyehand.juggle.calibration import calibrated_tracker
 from eyehand.juggle.config import JugglerConfig
 from eyehand.juggle.controllers import PID
 from eyehand.juggle.design import design_pid
-from eyehand.juggle.estimator import FlightEKF, predict_crossing, predict_plane, rk4_step
+from eyehand.juggle.estimator import (
+    FlightEKF,
+    predict_crossing,
+    predict_plane,
+    rk4_step,
+)
 from eyehand.juggle.identify import Identification, identify
-from eyehand.juggle.planner import (RunToRun, ThrowModel, ThrowTarget, arm_angles, crossing_angles, seat_distance,
-                                    release_state, virtual_angles, wrap)
+from eyehand.juggle.planner import (
+    RunToRun,
+    ThrowModel,
+    ThrowTarget,
+    arm_angles,
+    crossing_angles,
+    release_state,
+    seat_distance,
+    virtual_angles,
+    wrap,
+)
 from eyehand.juggle.plant import AxisPlant
 from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
 from eyehand.juggle.spec import PID_DESIGN
-from eyehand.juggle.calibration import calibrated_tracker
-from eyehand.juggle.tracker import associate, clutter_mask
+from eyehand.juggle.tracker import TrackerConfig, associate, clutter_mask
 from eyehand.juggle.velocity import AlphaBetaVelocity
 from eyehand.juggle.wind import Wind, WindConfig
+from eyehand.vision.camera import PinholeCamera
 
 PATTERN = ("A", "B", "B", "A")
 
@@ -328,14 +348,14 @@ def closest_pass(path, p, t_pred: float) -> tuple[float, float]:
 
 @dataclass
 class _View:
-    """One camera of the rig and what sees through it."""
+    """One camera of the rig, with its scene, clutter mask and calibrated tracker."""
 
-    cam: object
+    cam: PinholeCamera
     c_T_w: np.ndarray
     renderer: BallRenderer
     clutter: np.ndarray
-    tracker: object
-    buf: np.ndarray
+    tracker: TrackerConfig
+    buf: np.ndarray  # the frame being drawn
 
 
 def _stats(x) -> dict:
