@@ -38,16 +38,16 @@ def learning_ensemble(results: list, throws: int = 12) -> dict | None:
     miss over the second halves; and the first throw from which the mean stays within two
     standard errors of the floor. One run's curve is as noisy as its throws; the average
     shows what the learning does. None if fewer than two runs have learning curves."""
-    curves = [v["errors_m"] for d in results for v in (d.get("learning") or {}).values()
-              if len(v.get("errors_m", [])) >= 2 * throws]
-    if len({id(d) for d in results if d.get("learning")}) < 2 or len(curves) < 2:
+    learned = [d for d in results if d.get("learning")]
+    curves = [v["errors_m"] for d in learned for v in d["learning"].values() if len(v.get("errors_m", [])) >= 2 * throws]
+    if len(learned) < 2 or len(curves) < 2:
         return None
     E = np.array([c[:throws] for c in curves])
     floor = float(np.mean([x for c in curves for x in c[len(c) // 2:]]))
     mean, se = E.mean(axis=0), E.std(axis=0, ddof=1) / np.sqrt(len(E))
     ok = mean <= floor + 2 * se
     at = next((j for j in range(throws) if ok[j:].all()), None)
-    return {"runs": sum(1 for d in results if d.get("learning")), "curves": len(curves), "floor_m": floor,
+    return {"runs": len(learned), "curves": len(curves), "floor_m": floor,
             "mean_m": mean.tolist(), "se_m": se.tolist(), "at_floor_from_throw": at}
 
 
@@ -86,8 +86,9 @@ def summarize_runs(paths) -> tuple[dict, str]:
         for k, v in r["drop_causes"].items():
             causes[k] = causes.get(k, 0) + v
     summary["pooled_drop_causes"] = dict(sorted(causes.items(), key=lambda kv: -kv[1]))
-    def mp(x, scale=1000):
-        return f"{scale * x['median']:.1f} / {scale * x['p95']:.1f}" if x.get("n") else "–"
+
+    def mp(x):  # median / p95 in mm or ms
+        return f"{1000 * x['median']:.1f} / {1000 * x['p95']:.1f}" if x.get("n") else "–"
     lines = ["| run | seed | sim s | wind | catches | drops | longest run | throws | path miss median / p95 (mm) "
              "| path time median / p95 (ms) | sphere point median / p95 (mm) | sphere time median / p95 (ms) | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
