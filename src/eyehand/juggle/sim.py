@@ -54,7 +54,7 @@ from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
 from eyehand.juggle.spec import PID_DESIGN
 from eyehand.juggle.tracker import TrackerConfig, associate, clutter_mask
 from eyehand.juggle.velocity import AlphaBetaVelocity
-from eyehand.juggle.wind import Wind, WindConfig
+from eyehand.juggle.wind import Anemometer, Wind, WindConfig
 from eyehand.vision.camera import PinholeCamera
 
 PATTERN = ("A", "B", "B", "A")
@@ -91,6 +91,12 @@ class SimConfig:
     q_accel: float = 0.05
     wind_gain: float = 0.003
     side_camera: bool = False
+    # an optional wind sensor at the rig; a launch is then solved for the slow mean-wind
+    # estimate moved ``anemometer_gain`` of the way toward the sensor's last 0.4 s. 0.7 is
+    # what the gust model predicts: an Ornstein–Uhlenbeck gust (τ 1 s) seen now averages
+    # e^(−t/τ) over the coming flight (0.1–0.75 s after the plan), ≈ 0.67 of itself
+    anemometer: bool = False
+    anemometer_gain: float = 0.7
     horizon: float = 0.3
     throw_accel: float = 340.0
     catch_pan_accel: float = 250.0
@@ -381,6 +387,7 @@ class JuggleSim:
         self.world = JugglerWorld(self.cfg.arm, self.cfg.ball, sim.balls, restitution=e_set,
                                   cant=math.radians(sim.cup_cant_deg))
         self.wind = Wind(sim.wind, seed=seed)
+        self.anemometer = Anemometer(seed=seed + 104729) if sim.anemometer else None
         arm = self.cfg.arm
         poses = [overhead_camera(arm.camera_height, arm.image_width, arm.image_height, arm.camera_hfov_deg)]
         if sim.side_camera:
@@ -422,6 +429,17 @@ class JuggleSim:
         th_s = min(th_r - w_r * w_r / (2 * self.sim.throw_accel), th_now)
         return th_s, 2 * (th_r - th_s) / w_r
 
+    def _launch_wind(self) -> tuple[float, float]:
+        """The wind a launch is solved for: the slow mean-wind estimate, moved toward the
+        anemometer's recent reading when there is one."""
+        if not self.sim.use_wind_estimate:
+            return (0.0, 0.0)
+        w = self.wind_estimate
+        gust = self.anemometer.mean() if self.anemometer is not None else None
+        if gust is not None:
+            w = w + self.sim.anemometer_gain * (gust - w)
+        return (float(w[0]), float(w[1]))
+
     def _plan(self, thrower: str, slot: int, u_prev, cup_now=None):
         """Launch for throw (``thrower``, ``slot``) plus its learned offset, Ĵ, and the
         :class:`ThrowTarget` it was solved for. With
@@ -430,7 +448,7 @@ class JuggleSim:
         starts where the cup is, so the release azimuth is that plus the pan's travel during
         spin-up and windup, found by two fixed-point passes with the launch."""
         key = f"{thrower}{slot}"
-        wind = tuple(self.wind_estimate) if self.sim.use_wind_estimate else (0.0, 0.0)
+        wind = self._launch_wind()
         J_prev = self._J.get(key)
         target = self._target(thrower, slot)
         if cup_now is not None and self.sim.release_where_caught and target.phi_release is not None:
@@ -657,6 +675,8 @@ class JuggleSim:
             pan.step(ref_pan.th, ref_pan.w, ref_pan.a)
             world.set_arm(pan.plant.theta, pan.plant.omega, tilt.plant.theta, tilt.plant.omega)
             w_true = self.wind.at(t)
+            if self.anemometer is not None:
+                self.anemometer.step(t, w_true)
             states = world.step(w_true)
             hist.append([s[0] for s in states])
             state_hist.append(states)

@@ -56,3 +56,40 @@ class Wind:
                 self._gust[:2] = self._a * self._gust[:2] + self._s * self._rng.standard_normal(2)
                 self._t += self._dt
         return self.mean + self._gust
+
+
+class Anemometer:
+    """A wind sensor at the rig (optional; the report had none): the horizontal wind through
+    a first-order lag of ``tau`` s, sampled every ``period`` s with Gaussian noise of
+    ``sigma`` m/s per axis. :meth:`mean` averages the samples of the last ``window`` s.
+
+    The simulated wind is uniform in space, so the sensor feels the very air the balls fly
+    through. That is optimistic: outdoors a gust changes over the metre between sensor and
+    ball."""
+
+    def __init__(self, *, tau: float = 0.1, period: float = 0.05, sigma: float = 0.05, window: float = 0.4,
+                 seed: int = 0):
+        if not (tau > 0 and period > 0 and sigma >= 0 and window >= period):
+            raise ValueError("anemometer needs tau > 0, period > 0, sigma >= 0 and window >= period")
+        self.tau, self.period, self.sigma = tau, period, sigma
+        self._rng = np.random.default_rng(seed)
+        self._lagged = None
+        self._t = None
+        self._next = 0.0
+        self._samples: list = []
+        self._n = max(1, int(round(window / period)))
+
+    def step(self, t: float, wind) -> None:
+        """Advance to time ``t`` with the true wind ``wind`` (3,) there."""
+        w = np.asarray(wind, float)[:2]
+        if self._lagged is None:
+            self._lagged, self._t = w.copy(), t
+        self._lagged += (w - self._lagged) * min(1.0, (t - self._t) / self.tau)
+        self._t = t
+        if t >= self._next:
+            self._samples = (self._samples + [self._lagged + self.sigma * self._rng.standard_normal(2)])[-self._n:]
+            self._next = t + self.period
+
+    def mean(self) -> np.ndarray | None:
+        """The mean of the last ``window`` s of samples, or None before the first."""
+        return np.mean(self._samples, axis=0) if self._samples else None

@@ -1,0 +1,51 @@
+"""The optional wind sensor at the rig, and the launch wind it moves."""
+
+import math
+
+import numpy as np
+import pytest
+
+from eyehand.juggle.sim import JuggleSim, SimConfig
+from eyehand.juggle.wind import Anemometer, WindConfig
+
+
+def test_lag_by_hand():
+    # a step of 1 m/s in x at t = 0 through a 0.1 s first-order lag, no noise, one sample
+    # per period: the sample at t is 1 − (1 − dt/τ)^(t/dt) ≈ 1 − e^(−t/τ)
+    a = Anemometer(tau=0.1, period=0.001, sigma=0.0, window=0.001)
+    a.step(0.0, (0.0, 0.0, 0.0))
+    for k in range(1, 101):
+        a.step(k * 1e-3, (1.0, 0.0, 0.0))
+    assert a.mean()[0] == pytest.approx(1 - (1 - 0.01) ** 100, rel=1e-12)
+    assert a.mean()[0] == pytest.approx(1 - math.exp(-1), abs=0.003)
+    assert a.mean()[1] == 0.0
+
+
+def test_window_mean_and_noise():
+    # a steady wind: the window mean is the wind, its scatter σ / √(samples in the window)
+    rng_means = []
+    for seed in range(200):
+        a = Anemometer(tau=0.1, period=0.05, sigma=0.05, window=0.4, seed=seed)
+        for k in range(1001):
+            a.step(k * 1e-3, (0.3, -0.2, 0.0))
+        rng_means.append(a.mean())
+    m = np.array(rng_means)
+    np.testing.assert_allclose(m.mean(axis=0), [0.3, -0.2], atol=0.003)
+    assert m.std(axis=0) == pytest.approx([0.05 / math.sqrt(8)] * 2, rel=0.15)
+
+
+def test_bad_anemometer():
+    with pytest.raises(ValueError, match="anemometer"):
+        Anemometer(tau=0.0)
+    assert Anemometer().mean() is None
+
+
+def test_the_launch_wind_moves_toward_the_sensor():
+    sim = JuggleSim(SimConfig(duration=1.0, wind=WindConfig("steady", speed=0.5, direction=0.0), anemometer=True))
+    assert sim._launch_wind() == (0.0, 0.0)  # no reading yet, no mean estimate yet
+    for k in range(500):
+        sim.anemometer.step(k * 1e-3, (0.5, 0.0, 0.0))
+    w = sim._launch_wind()
+    # 0.7 of the way from the (still zero) mean estimate to the sensor's ~0.5 m/s
+    assert w[0] == pytest.approx(0.7 * sim.anemometer.mean()[0]) and abs(w[0] - 0.35) < 0.03
+    assert JuggleSim(SimConfig(duration=1.0)).anemometer is None
