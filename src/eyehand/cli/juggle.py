@@ -120,7 +120,8 @@ def _sim(args) -> int:
         sim_plots(res, p)
         out["plot"] = str(p)
     pe, te = res.pass_error_m, res.pass_time_error_s
-    text = (f"{args.duration:g} s, {args.balls} balls, wind {args.wind} {args.wind_speed:g} m/s, seed {args.seed}: "
+    wind_text = args.wind if args.wind == "none" else f"{args.wind} {args.wind_speed:g} m/s"
+    text = (f"{args.duration:g} s, {args.balls} balls, wind {wind_text}, seed {args.seed}: "
             f"{res.catches} catches, {res.drops} drops, longest run {res.longest_run}, {res.throws} throws; "
             f"catch prediction at {cfg.horizon * 1000:.0f} ms: the ball passes it at median "
             f"{1000 * pe.get('median', math.nan):.1f} mm / p95 {1000 * pe.get('p95', math.nan):.1f} mm, "
