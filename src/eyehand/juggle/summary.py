@@ -8,24 +8,20 @@ from pathlib import Path
 import numpy as np
 
 
-def _true_errors(d: dict) -> list:
-    if "true_errors" in d:
-        return d["true_errors"]
-    return [f["true_error"] for f in d.get("flights", []) if f.get("true_error")]
-
-
-def _pass_errors(d: dict) -> list:
-    if "pass_errors" in d:
-        return d["pass_errors"]
-    return [f["pass_error"] for f in d.get("flights", []) if f.get("pass_error")]
+def _scored(d: dict, key: str) -> list:
+    """Every flight's ``key`` ("true_error" or "pass_error"), from the per-flight log or,
+    in a compacted result, from the list ``compact`` kept under ``key + "s"``."""
+    if key + "s" in d:
+        return d[key + "s"]
+    return [f[key] for f in d.get("flights", []) if f.get(key)]
 
 
 def compact(d: dict) -> dict:
     """A result without its per-flight log, keeping the scored (position, time) prediction
     errors so that pooled statistics can still be recomputed."""
     out = {k: v for k, v in d.items() if k != "flights"}
-    out["true_errors"] = _true_errors(d)
-    out["pass_errors"] = _pass_errors(d)
+    out["true_errors"] = _scored(d, "true_error")
+    out["pass_errors"] = _scored(d, "pass_error")
     out["outcomes"] = {o: sum(f["outcome"] == o for f in d.get("flights", []))
                        for o in ("caught", "dropped", "empty", "flying")}
     return out
@@ -62,10 +58,10 @@ def summarize_runs(paths) -> tuple[dict, str]:
         if "catches" not in d:
             raise ValueError(f"{p}: not a juggle sim JSON result (no 'catches')")
         runs.append((p.name, d))
-    errs = [e for _, d in runs for e in _true_errors(d)]
+    errs = [e for _, d in runs for e in _scored(d, "true_error")]
     pe = [e[0] for e in errs]
     te = [e[1] for e in errs]
-    passes = [e for _, d in runs for e in _pass_errors(d)]
+    passes = [e for _, d in runs for e in _scored(d, "pass_error")]
 
     def st(x):
         x = np.asarray(x, float)
