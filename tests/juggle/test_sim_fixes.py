@@ -10,7 +10,7 @@ from eyehand.datasets.balls import BallRenderer, make_background, overhead_camer
 from eyehand.juggle.config import JugglerConfig
 from eyehand.juggle.estimator import FlightEKF, predict_plane, rk4_step
 from eyehand.juggle.planner import RunToRun, ThrowModel, ThrowTarget, release_state
-from eyehand.juggle.sim import PAN_SPIN, Flight, _Axis, _pan_profile, classify_drop
+from eyehand.juggle.sim import PAN_SPIN, Flight, SimConfig, _Axis, _pan_profile, classify_drop
 from eyehand.juggle.sim_world import JugglerWorld
 from eyehand.juggle.tracker import TrackerConfig, associate
 from eyehand.juggle.identify import exact_identification
@@ -211,3 +211,40 @@ def test_release_where_caught_spins_the_pan_up_from_the_cup():
     assert abs(wrap(phi_start - cup_now[0])) < 2e-3
     assert tgt.phi_c == tgt0.phi_c and tgt.theta_c == tgt0.theta_c
     assert np.max(np.abs(s.model.error(u, tgt)[:2])) < 1e-3
+
+
+def _ramp_tracking(wn, rate=0.45):
+    """Pan-axis rate error while tracking a constant-rate reference (the pan at a release)
+    after a 60 ms spin-up from rest, and the position error, sampled 30–70 ms into it."""
+    ax = _Axis(CFG.pan, exact_identification(CFG).pan, 0.0, wn)
+    w_err, th_err = [], []
+    for i in range(300):
+        t = i * 1e-3
+        if t < 0.1:
+            r, rd, rdd = 0.0, 0.0, 0.0
+        elif t < 0.16:
+            s = t - 0.1
+            r, rd, rdd = 0.5 * rate / 0.06 * s * s, rate * s / 0.06, rate / 0.06
+        else:
+            r, rd, rdd = 0.03 * rate + rate * (t - 0.16), rate, 0.0
+        ax.step(r, rd, rdd)
+        if 0.19 < t < 0.23:
+            w_err.append(ax.plant.omega - rate)
+            th_err.append(r - ax.plant.theta)
+    return np.asarray(w_err), np.asarray(th_err)
+
+
+def test_juggling_gains_cut_the_rate_ripple_at_release():
+    # the spec table's pan PID (ω 150 rad/s) turns the encoder's 1.5 mrad steps into joint
+    # rate ripple; the juggler's ω 40, with the same feedforward, still tracks within a few
+    # counts but with well under half the ripple
+    stiff, _ = _ramp_tracking(None)
+    soft, th = _ramp_tracking(SimConfig().pan_wn)
+    assert soft.std() < 0.5 * stiff.std()
+    assert abs(soft.mean()) < 0.02
+    assert np.sqrt(np.mean(th**2)) < 3 * 2 * math.pi / CFG.pan.encoder_counts
+
+
+def test_sim_rejects_a_non_positive_loop_frequency():
+    with pytest.raises(ValueError, match="pan_wn"):
+        SimConfig(pan_wn=0.0)
