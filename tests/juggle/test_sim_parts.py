@@ -74,6 +74,26 @@ def test_run_to_run_cancels_a_constant_bias():
     np.testing.assert_allclose(r.offset["A"], bias, atol=1e-3 * np.abs(bias).max() * 10)
 
 
+def test_run_to_run_first_gains_average_the_misses():
+    # γ_j = max(γ, 1/(j + 1)) on e_j = J (u_j − u*) + n_j: by hand, the offset error after
+    # n updates is −J⁻¹ × (mean of n_0 … n_{n−1}) while 1/n ≥ γ: the first step cancels the
+    # bias whole, the next ones average the noise; with gamma_first = gamma the gain is
+    # constant, as before
+    J = np.array([[3.0, 0.07, 0.0], [0.0, 0.0, 0.3], [-0.07, 0.05, 0.0]])
+    bias = np.array([0.01, -0.3, 0.02])
+    noise = np.random.default_rng(1).normal(scale=0.005, size=(10, 3))
+    r = RunToRun(gamma=0.1, max_step=(1, 1, 1), gamma_first=1.0)
+    for j, n in enumerate(noise):
+        r.update("A", J, J @ (r.offset_for("A") - bias) + n)
+        expect = bias - np.linalg.solve(J, noise[: j + 1].mean(axis=0))
+        np.testing.assert_allclose(r.offset["A"], expect, atol=1e-12)
+    const = RunToRun(gamma=0.1, max_step=(1, 1, 1))
+    const.update("A", J, J @ -bias)
+    np.testing.assert_allclose(const.offset["A"], 0.1 * bias, atol=1e-12)
+    with pytest.raises(ValueError, match="gamma_first"):
+        RunToRun(gamma=0.1, gamma_first=1.5)
+
+
 def test_arm_and_virtual_angles_are_inverse():
     for cup in ("A", "B"):
         pan, tilt = arm_angles(cup, 3.0, -0.2)

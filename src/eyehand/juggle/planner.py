@@ -132,14 +132,22 @@ class ThrowModel:
 
 
 class RunToRun:
-    """Per-cup launch offset learned from observed landing errors (u_{j+1} = u_j − γ Ĵ⁻¹ e_j)."""
+    """Per-cup launch offset learned from observed landing errors, u_{j+1} = u_j − γ_j Ĵ⁻¹ e_j.
 
-    def __init__(self, gamma: float = 0.7, max_step=(0.02, 0.5, 0.05)):
-        if not 0 <= gamma <= 1:
-            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-        self.gamma = float(gamma)
+    γ_j = max(``gamma``, ``gamma_first`` / (j + 1)) for the j-th update (from 0) of a key:
+    with ``gamma_first`` = 1 the first corrections are the running mean of the misses (the
+    least-squares estimate of a constant launch bias: the first removes it whole, the
+    next ones average the noise), and from j = 1/γ − 1 on the constant γ keeps following
+    a bias that drifts. ``gamma_first`` = ``gamma`` (the default) is the constant gain."""
+
+    def __init__(self, gamma: float = 0.7, max_step=(0.02, 0.5, 0.05), gamma_first: float | None = None):
+        gamma_first = gamma if gamma_first is None else gamma_first
+        if not (0 <= gamma <= 1 and 0 <= gamma_first <= 1):
+            raise ValueError(f"gamma and gamma_first must be in [0, 1], got {gamma}, {gamma_first}")
+        self.gamma, self.gamma_first = float(gamma), float(gamma_first)
         self.max_step = np.asarray(max_step, float)
         self.offset = {"A": np.zeros(3), "B": np.zeros(3)}
+        self.updates: dict[str, int] = {}
         self.history: list[dict] = []
 
     def offset_for(self, key: str) -> np.ndarray:
@@ -152,7 +160,10 @@ class RunToRun:
         J = np.asarray(J, float)
         e = np.asarray(e, float)
         d = np.linalg.solve(J, e) if J.shape[0] == J.shape[1] else np.linalg.lstsq(J, e, rcond=None)[0]
-        step = np.clip(self.gamma * d, -self.max_step, self.max_step)
+        j = self.updates.get(cup, 0)
+        self.updates[cup] = j + 1
+        gamma = max(self.gamma, self.gamma_first / (j + 1))
+        step = np.clip(gamma * d, -self.max_step, self.max_step)
         self.offset[cup] = self.offset_for(cup) - step
         self.history.append({"cup": cup, "error": [float(x) for x in e],
                              "offset": [float(x) for x in self.offset[cup]]})

@@ -83,6 +83,9 @@ class SimConfig:
     model_cd_scale: float = 1.0
     use_wind_estimate: bool = True
     gamma: float = 0.3
+    # the first corrections of each learner average its misses (γ_j = max(γ, 1/(j + 1))):
+    # at a constant γ 0.3 a 38 mm launch bias took 9 throws to reach the 3.7 mm floor
+    gamma_first: float = 1.0
     learn_gate: float = 0.12
     learn_clip: float = 0.03
     learn_lateral: bool = True
@@ -413,7 +416,8 @@ class JuggleSim:
         self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
         # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of
         # pan (radial planes) or 0.2 rad/s of pan rate (parallel planes): ~1.5 and ~5 cm sideways
-        self.r2r = RunToRun(sim.gamma, max_step=(0.02, 0.5, 0.2 if sim.parallel else 0.05))
+        self.r2r = RunToRun(sim.gamma, max_step=(0.02, 0.5, 0.2 if sim.parallel else 0.05),
+                            gamma_first=sim.gamma_first)
         self.wind_estimate = np.zeros(2)
         self.catch_theta = math.radians(sim.catch_tilt_deg)
         self._J: dict = {}
