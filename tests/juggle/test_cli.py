@@ -1,4 +1,5 @@
 import json
+import math
 
 import pytest
 
@@ -22,6 +23,7 @@ def test_flight_single_throw_text(capsys):
     (["juggle", "flight", "--cd", "2"], "--cd"),
     (["juggle", "flight", "--dt-ms", "0"], "--dt-ms"),
     (["juggle", "sim", "--duration", "0"], "--duration"),
+    (["juggle", "sim", "--pan-wn", "-1"], "pan_wn"),
     (["juggle", "track", "--frames", "0"], "--frames"),
 ])
 def test_bad_input_exits_2_with_message(argv, word, capsys):
@@ -40,11 +42,17 @@ def test_summarize_pools_runs(tmp_path, capsys):
            "throws": 6, "feeds": 2, "longest_run": 4, "wall_time_s": 2.0,
            "prediction_error_m": {"n": 2, "median": 0.01, "p95": 0.02},
            "prediction_time_error_s": {"n": 2, "median": 0.001, "p95": 0.002},
-           "flights": [{"true_error": [0.01, 0.001]}, {"true_error": [0.03, 0.003]}, {"true_error": None}]}
+           "flights": [{"true_error": [0.01, 0.001], "true_landing": [0.01, -0.02, 0.0]},
+                       {"true_error": [0.03, 0.003], "true_landing": [-0.03, 0.02, 0.001]}, {"true_error": None}]}
     (tmp_path / "a.json").write_text(json.dumps(run))
     assert main(["juggle", "summarize", str(tmp_path / "a.json"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["pooled_prediction_error_m"] == {"n": 2, "median": 0.02, "p95": pytest.approx(0.029)}
+    # two landings: the sample σ of (a, b) is |a − b| / √2
+    land = out["pooled_landing_m"]
+    assert land["n"] == 2 and land["radial_min"] == -0.03 and land["radial_max"] == 0.01
+    assert land["sigma_radial"] == pytest.approx(0.04 / math.sqrt(2))
+    assert land["sigma_lateral"] == pytest.approx(0.04 / math.sqrt(2))
     # drop causes add up over runs, most frequent first
     (tmp_path / "b.json").write_text(json.dumps({**run, "seed": 4, "drop_causes": {"rim hit": 2, "bounce-out": 3}}))
     (tmp_path / "a.json").write_text(json.dumps({**run, "drop_causes": {"rim hit": 2}}))

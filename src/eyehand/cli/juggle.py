@@ -97,6 +97,7 @@ def _sim(args) -> int:
         learn = {"gamma": 0.5, "learn_gate": 0.3, "learn_clip": 0.1} if args.biased_model else {}
         if args.gamma is not None:
             learn["gamma"] = args.gamma
+        gains = {k: v for k, v in (("pan_wn", args.pan_wn), ("tilt_wn", args.tilt_wn)) if v is not None}
         if not 0 < args.pan_travel_deg < 180:
             return _usage(f"--pan-travel-deg {args.pan_travel_deg}: must be in (0, 180)")
         jcfg = JugglerConfig()
@@ -104,7 +105,7 @@ def _sim(args) -> int:
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
                         model_cd_scale=1.1 if args.biased_model else 1.0,
                         use_wind_estimate=not args.biased_model, side_camera=args.side_camera,
-                        anemometer=args.anemometer, **learn)
+                        anemometer=args.anemometer, **learn, **gains)
     except ValueError as e:
         return _usage(str(e))
 
@@ -296,6 +297,10 @@ def register(subparsers) -> None:
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--pan-travel-deg", type=float, default=pan_d,
                    help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
+    p.add_argument("--pan-wn", type=float,
+                   help="pan PID loop frequency while juggling, rad/s (default 40; the spec table's 150)")
+    p.add_argument("--tilt-wn", type=float,
+                   help="tilt PID loop frequency while juggling, rad/s (default 50; the spec table's 100)")
     p.add_argument("--side-camera", action="store_true",
                    help="add the report's proposed second camera, level and 1 m to the side, for height")
     p.add_argument("--anemometer", action="store_true",

@@ -9,8 +9,9 @@ import numpy as np
 
 
 def _scored(d: dict, key: str) -> list:
-    """Every flight's ``key`` ("true_error" or "pass_error"), from the per-flight log or,
-    in a compacted result, from the list ``compact`` kept under ``key + "s"``."""
+    """Every flight's ``key`` ("true_error", "pass_error" or "true_landing"), from the
+    per-flight log or, in a compacted result, from the list ``compact`` kept under
+    ``key + "s"``."""
     if key + "s" in d:
         return d[key + "s"]
     return [f[key] for f in d.get("flights", []) if f.get(key)]
@@ -22,6 +23,7 @@ def compact(d: dict) -> dict:
     out = {k: v for k, v in d.items() if k != "flights"}
     out["true_errors"] = _scored(d, "true_error")
     out["pass_errors"] = _scored(d, "pass_error")
+    out["true_landings"] = _scored(d, "true_landing")
     out["outcomes"] = {o: sum(f["outcome"] == o for f in d.get("flights", []))
                        for o in ("caught", "dropped", "empty", "flying")}
     return out
@@ -77,6 +79,13 @@ def summarize_runs(paths) -> tuple[dict, str]:
         for n, d in runs], "pooled_prediction_error_m": st(pe), "pooled_prediction_time_error_s": st(te),
         "pooled_pass_error_m": st([e[0] for e in passes]),
         "pooled_pass_time_error_s": st([abs(e[1]) for e in passes])}
+    # where the thrown balls really came down through the catch height, against the
+    # nominal seat (radial, lateral): the launch scatter plus the wind's
+    land = np.array([e[:2] for _, d in runs for e in _scored(d, "true_landing")], float).reshape(-1, 2)
+    if len(land) >= 2:
+        summary["pooled_landing_m"] = {"n": len(land), "sigma_radial": float(land[:, 0].std(ddof=1)),
+                                       "sigma_lateral": float(land[:, 1].std(ddof=1)),
+                                       "radial_min": float(land[:, 0].min()), "radial_max": float(land[:, 0].max())}
     causes: dict = {}
     for r in summary["runs"]:
         for k, v in r["drop_causes"].items():
@@ -130,4 +139,10 @@ def summarize_runs(paths) -> tuple[dict, str]:
         lines += ["", f"Against the point where the ball crosses the cups' sphere, over {P['n']} flights: "
                   f"position error median {1000 * P['median']:.1f} mm, p95 {1000 * P['p95']:.1f} mm; "
                   f"time error median {1000 * T['median']:.1f} ms, p95 {1000 * T['p95']:.1f} ms."]
+    LD = summary.get("pooled_landing_m")
+    if LD:
+        lines += ["", f"Landing of the {LD['n']} thrown balls at the catch height, against the nominal seat "
+                  f"(true, world side): σ radial {1000 * LD['sigma_radial']:.1f} mm, lateral "
+                  f"{1000 * LD['sigma_lateral']:.1f} mm; radial extremes {1000 * LD['radial_min']:+.0f} / "
+                  f"{1000 * LD['radial_max']:+.0f} mm."]
     return summary, "\n".join(lines)
