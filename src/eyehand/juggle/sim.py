@@ -84,7 +84,8 @@ class SimConfig:
     use_wind_estimate: bool = True
     gamma: float = 0.3
     # the first corrections of each learner average its misses (γ_j = max(γ, 1/(j + 1))):
-    # at a constant γ 0.3 a 38 mm launch bias took 9 throws to reach the 3.7 mm floor
+    # in the learning test (γ 0.5) the mean miss at throw 2 fell from 26 to 14 mm, and the
+    # 3.7 mm floor came at throw 7 instead of 9
     gamma_first: float = 1.0
     learn_gate: float = 0.12
     learn_clip: float = 0.03
@@ -109,8 +110,8 @@ class SimConfig:
     # ζ, α and b; its ω is 150 rad/s for pan and 100 for tilt). Here the identified model's
     # feedforward carries the motion and feedback only corrects what the model misses; at
     # the spec table's ω it turns the 4096-count encoder's quantisation into ±0.1 rad/s of
-    # joint-rate ripple at the release, and that, not the wind, was most of the still-air
-    # landing scatter (σ 9.6 mm along the throw, 13.4 across it; 5.8 / 5.8 at these)
+    # joint-rate ripple at the release, most of the still-air landing scatter (σ 9.0 mm
+    # along the throw and 12.9 across it, 120 s, seed 1; 4.0 / 2.7 at these)
     pan_wn: float = 40.0
     tilt_wn: float = 50.0
 
