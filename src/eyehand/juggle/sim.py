@@ -251,8 +251,8 @@ def _pan_profile(throw: dict, t: float):
 
 
 class _Axis:
-    """Encoder → alpha-beta → PID with feedforward → identified actuator → plant; the spec
-    table's PID, its loop frequency replaced by ``wn``."""
+    """Encoder → alpha-beta → PID with feedforward → identified actuator → plant: the spec
+    table's PID with b = 1 and, given ``wn``, that loop frequency."""
 
     def __init__(self, cfg, ident, theta0: float, wn: float | None = None):
         self.cfg = cfg
