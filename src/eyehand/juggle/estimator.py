@@ -142,7 +142,6 @@ class FlightEKF:
         # same flight (the report's side camera), each fused with ``update(..., view=i)``
         self.views = [(cam, np.asarray(T, float)[:3, :3], np.asarray(T, float)[:3, 3])
                       for cam, T in [(camera, c_T_w), *more_views]]
-        self.cam, self.R, self.t_c = self.views[0]
         self.ball_radius = ball_radius
         self.Rm = np.diag([sigma_px**2, sigma_px**2, sigma_r**2])
         self.q_accel, self.q_wind = q_accel, q_wind

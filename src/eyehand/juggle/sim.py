@@ -412,7 +412,6 @@ class JuggleSim:
         if sim.side_camera:
             poses.append(side_camera(width=arm.image_width, image_height=arm.image_height, hfov_deg=arm.camera_hfov_deg))
         self.views = [self._view(cam, c_T_w, seed + 7919 * i) for i, (cam, c_T_w) in enumerate(poses)]
-        self.cam, self.c_T_w = poses[0]
         self.k_model = self.cfg.ball.k * sim.model_cd_scale
         self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
         # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of

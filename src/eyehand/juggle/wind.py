@@ -4,6 +4,7 @@ Ornstein–Uhlenbeck gust per horizontal axis), all horizontal, seeded and repro
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -76,8 +77,7 @@ class Anemometer:
         self._lagged = None
         self._t = None
         self._next = 0.0
-        self._samples: list = []
-        self._n = max(1, int(round(window / period)))
+        self._samples: deque = deque(maxlen=max(1, round(window / period)))
 
     def step(self, t: float, wind) -> None:
         """Advance to time ``t`` with the true wind ``wind`` (3,) there."""
@@ -87,7 +87,7 @@ class Anemometer:
         self._lagged += (w - self._lagged) * min(1.0, (t - self._t) / self.tau)
         self._t = t
         if t >= self._next:
-            self._samples = (self._samples + [self._lagged + self.sigma * self._rng.standard_normal(2)])[-self._n:]
+            self._samples.append(self._lagged + self.sigma * self._rng.standard_normal(2))
             self._next = t + self.period
 
     def mean(self) -> np.ndarray | None:
