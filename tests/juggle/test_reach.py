@@ -157,7 +157,7 @@ def test_cli_bound_text_is_one_line(capsys):
 
 @pytest.mark.parametrize("argv, word", [
     (["--capture-mm", "-1"], "--capture-mm"),
-    (["--throw-interval", "0.3"], "--throw-interval"),
+    (["--throw-interval", "0.2"], "--throw-interval"),
     (["--tilt-travel-deg", "95"], "--tilt-travel-deg"),
     (["--catch-tilt-deg", "-40"], "--catch-tilt-deg"),
     (["--flights", "0"], "--flights"),

@@ -132,3 +132,17 @@ def test_cups_hold_a_dropped_ball():
             assert abs(p[0] - cup_x) < 0.005 and abs(p[2]) < 0.005 and np.linalg.norm(v) < 0.05
         finally:
             w.close()
+
+
+def test_throw_model_jacobian_is_taken_at_the_solution():
+    # from the report's ~1 s throw as the start guess to the pattern's 0.55 s flight: the
+    # launch moves far, and the Ĵ returned must be the finite difference at the solution
+    m = ThrowModel(0.3, K)
+    tgt = ThrowTarget(math.radians(-12), math.pi - math.radians(9), 0.55, phi_release=math.radians(9))
+    u, J = m.solve(tgt, [math.radians(10), 14.6, 0.0], iters=20)
+    np.testing.assert_allclose(m.error(u, tgt), 0.0, atol=1e-5)
+    for i, h in enumerate((1e-4, 1e-3, 1e-4)):
+        du = np.zeros(3)
+        du[i] = h
+        fd = (m.error(u + du, tgt) - m.error(u - du, tgt)) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, rtol=1e-6, atol=1e-9)

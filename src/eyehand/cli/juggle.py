@@ -105,7 +105,7 @@ def _sim(args) -> int:
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
                         model_cd_scale=1.1 if args.biased_model else 1.0,
                         use_wind_estimate=not args.biased_model, side_camera=args.side_camera,
-                        anemometer=args.anemometer, **learn, **gains)
+                        anemometer=args.anemometer, release_map=not args.no_release_map, **learn, **gains)
     except ValueError as e:
         return _usage(str(e))
 
@@ -305,6 +305,8 @@ def register(subparsers) -> None:
                    help="add the report's proposed second camera, level and 1 m to the side, for height")
     p.add_argument("--anemometer", action="store_true",
                    help="add a wind sensor at the rig; launches then allow for the gust of the moment")
+    p.add_argument("--no-release-map", action="store_true",
+                   help="plan with the uncalibrated release (the ball leaves as the cup's velocity says)")
     p.add_argument("--plots", metavar="DIR", help="write a PNG of prediction errors and landing misses")
     p = cmd("bound", _bound, "reach bound: the share of flights no controller could catch in the wind")
     # pattern defaults (None): the simulation's, from SimConfig (imported only when run)

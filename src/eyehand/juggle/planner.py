@@ -84,10 +84,18 @@ class ThrowTarget:
 
 
 class ThrowModel:
-    """The planner's flight model: drag constant ``k`` (maybe biased) and a wind estimate."""
+    """The planner's flight model: drag constant ``k`` (maybe biased) and a wind estimate;
+    ``release`` (an :class:`eyehand.juggle.release.ReleaseMap`) corrects how the ball
+    leaves the cup, else it leaves as :func:`release_state` says."""
 
-    def __init__(self, L: float, k: float, g: float = 9.81):
+    def __init__(self, L: float, k: float, g: float = 9.81, release=None):
         self.L, self.k, self.g = float(L), float(k), float(g)
+        self.release = release
+
+    def release_state(self, u, phi_release: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        if self.release is None:
+            return release_state(u, self.L, phi_release)
+        return self.release.state(u, self.L, phi_release)
 
     def landing_error(self, c: Crossing, t_release: float, target: ThrowTarget) -> np.ndarray:
         """(radial, lateral, time) miss of a crossing of the target height z_t."""
@@ -98,7 +106,7 @@ class ThrowModel:
                          (c.t - t_release) - target.flight_time])
 
     def error(self, u, target: ThrowTarget, wind=(0.0, 0.0)) -> np.ndarray:
-        p, v = release_state(u, self.L, target.phi_release)
+        p, v = self.release_state(u, target.phi_release)
         c = predict_plane(0.0, np.concatenate([p, v]), self.L * math.sin(target.theta_c), self.k, self.g,
                           wind, h=0.02, horizon=3.0)
         if c is None:
@@ -117,10 +125,13 @@ class ThrowModel:
 
     def solve(self, target: ThrowTarget, u0, wind=(0.0, 0.0), iters: int = 8,
               tol: float = 1e-6, J=None) -> tuple[np.ndarray, np.ndarray]:
-        """Newton iteration for the launch hitting ``target``; returns (u, Ĵ at u0).
+        """Newton iteration for the launch hitting ``target``; returns (u, Ĵ at u).
 
         With ``J`` given (a warm start from the previous throw) the iteration is a chord
-        method on that Jacobian, which is all a nearby target needs."""
+        method on that Jacobian, which is all a nearby target needs. The Ĵ returned is
+        evaluated afresh at the solution: it is the run-to-run correction's model of how
+        this launch's landing moves, and the first throw's start guess (the report's ~1 s
+        throw) lies far from the pattern's launch, where Ĵ differs up to threefold."""
         u = np.asarray(u0, float).copy()
         J = self.jacobian(u, target, wind) if J is None else np.asarray(J)
         for _ in range(iters):
@@ -128,7 +139,7 @@ class ThrowModel:
             if np.max(np.abs(e)) < tol:
                 break
             u = u - np.linalg.solve(J, e)
-        return u, J
+        return u, self.jacobian(u, target, wind)
 
 
 class RunToRun:

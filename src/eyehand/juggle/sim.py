@@ -44,12 +44,12 @@ from eyehand.juggle.planner import (
     ThrowTarget,
     arm_angles,
     crossing_angles,
-    release_state,
     seat_distance,
     virtual_angles,
     wrap,
 )
 from eyehand.juggle.plant import AxisPlant
+from eyehand.juggle.release import load_release_map
 from eyehand.juggle.sim_world import JugglerWorld, calibrate_restitution
 from eyehand.juggle.spec import PID_DESIGN
 from eyehand.juggle.tracker import TrackerConfig, associate, clutter_mask
@@ -67,8 +67,8 @@ class SimConfig:
     duration: float = 60.0
     balls: int = 2
     wind: WindConfig = field(default_factory=WindConfig)
-    throw_interval: float = 0.43
-    flight_time: float = 0.65
+    throw_interval: float = 0.36
+    flight_time: float = 0.55
     catch_tilt_deg: float = -12.0
     cup_cant_deg: float = 20.0
     separation_deg: float = 9.0
@@ -114,6 +114,8 @@ class SimConfig:
     # along the throw and 12.9 across it, 120 s, seed 1; 4.0 / 2.7 at these)
     pan_wn: float = 40.0
     tilt_wn: float = 50.0
+    # plan with the calibrated release (juggle.release), when it was calibrated for these settings
+    release_map: bool = True
 
     def __post_init__(self):
         if self.balls not in (1, 2):
@@ -166,6 +168,8 @@ class Flight:
     contact_arm: tuple | None = None
     pass_error: tuple | None = None
     seat_miss: float | None = None
+    phi_release: float | None = None
+    launch_state: tuple | None = None  # (t, (p, v)) of the free ball 55 ms after release (calibration)
     path: deque = field(default_factory=lambda: deque(maxlen=400))  # true (t, p), last 0.4 s
 
     def summary(self) -> dict:
@@ -351,6 +355,7 @@ class SimResult:
     drop_causes: dict
     pass_error_m: dict = field(default_factory=dict)
     pass_time_error_s: dict = field(default_factory=dict)
+    release_map: dict | None = None  # the calibrated release the planner used, if any
 
     def to_dict(self) -> dict:
         return {"schema_version": 1, **asdict(self)}
@@ -413,7 +418,8 @@ class JuggleSim:
             poses.append(side_camera(width=arm.image_width, image_height=arm.image_height, hfov_deg=arm.camera_hfov_deg))
         self.views = [self._view(cam, c_T_w, seed + 7919 * i) for i, (cam, c_T_w) in enumerate(poses)]
         self.k_model = self.cfg.ball.k * sim.model_cd_scale
-        self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity)
+        self.release = load_release_map(sim) if sim.release_map else None
+        self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity, self.release)
         # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of
         # pan (radial planes) or 0.2 rad/s of pan rate (parallel planes): ~1.5 and ~5 cm sideways
         self.r2r = RunToRun(sim.gamma, max_step=(0.02, 0.5, 0.2 if sim.parallel else 0.05),
@@ -635,7 +641,8 @@ class JuggleSim:
                         f = Flight(len(flights), b if b is not None else -1, cup, catcher, t, "throw",
                                    slot=throw["k"] % 2, u=tuple(float(x) for x in throw["u"]))
                         f.J = throw["J"]
-                        p_r, v_r = release_state(throw["u"], L, throw["phi_release"])
+                        f.phi_release = throw["phi_release"]
+                        p_r, v_r = self.model.release_state(throw["u"], throw["phi_release"])
                         f.ekf = self._ekf()
                         f.ekf.start(t, p_r, v_r, self.wind_estimate)
                         flights.append(f)
@@ -709,6 +716,9 @@ class JuggleSim:
                     f.contact_gap = float(np.linalg.norm(np.asarray(states[f.ball][0]) - seat))
                     f.contact_arm = (pan.plant.theta, tilt.plant.theta, ref_pan.th, ref_tilt.th)
             for f in active:
+                if f.origin == "throw" and f.launch_state is None and t >= f.t_release + 0.055 \
+                        and not world.touching_arm(f.ball):
+                    f.launch_state = (t, states[f.ball])
                 # the last free-flight state well above the cups (for scoring flights that
                 # never touched a cup)
                 if f.outcome == "flying" and f.t_contact is None and f.ball >= 0:
@@ -847,7 +857,8 @@ class JuggleSim:
             sim.to_dict(), self.seed, catches, drops, feeds, throws, longest,
             _stats(pred_err), _stats(time_err), self.restitution, _time.perf_counter() - wall0,
             [fl.summary() for fl in flights], self.r2r.history,
-            {"frames": frames_seen, "detections": detections}, causes, _stats(pass_err), _stats(pass_time))
+            {"frames": frames_seen, "detections": detections}, causes, _stats(pass_err), _stats(pass_time),
+            self.release.to_dict() if self.release is not None else None)
 
     def _associate(self, img, live, view: int = 0) -> dict:
         """Detections in camera ``view`` for the flights in ``live`` [(flight, predicted

@@ -1,0 +1,96 @@
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from eyehand.juggle.config import BallConfig
+from eyehand.juggle.estimator import rk4_step
+from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state
+from eyehand.juggle.release import ReleaseMap, back_to_release, cup_frame, load_release_map, settings_of
+from eyehand.juggle.sim import SimConfig
+
+L = 0.3
+
+
+def test_cup_frame_is_orthonormal_and_matches_the_release_velocity():
+    R = cup_frame(0.4, 0.3)
+    assert R @ R.T == pytest.approx(np.eye(3), abs=1e-12)
+    # release_state's tilt velocity is L ω along the frame's second row, its pan velocity
+    # L cos θ ω_pan along the third
+    _, v = release_state((0.3, 10.0, 0.5), L, 0.4)
+    assert R @ v == pytest.approx([0.0, L * 10.0, L * math.cos(0.3) * 0.5], abs=1e-12)
+
+
+def test_fit_recovers_an_affine_map_and_rejects_disturbed_throws():
+    rng = np.random.default_rng(0)
+    a = np.array([0.0, 0.005, 0.0002, -0.02, -0.01, 0.001])
+    B = rng.normal(0.0, 0.05, (6, 3))
+    u_ref = np.array([0.4, 8.75, 0.0])
+    us = u_ref + rng.normal(0.0, [0.01, 0.1, 0.8], (60, 3))
+    phis = rng.choice([0.16, -0.16, math.pi - 0.16], 60)
+    P, V = [], []
+    for u, ph in zip(us, phis):
+        p0, v0 = release_state(u, L, ph)
+        d = a + B @ (u - us.mean(axis=0)) + rng.normal(0.0, 1e-5, 6)
+        R = cup_frame(ph, u[0])
+        P.append(p0 + R.T @ d[:3])
+        V.append(v0 + R.T @ d[3:])
+    V[7] = V[7] + 0.3  # a ball that was not seated
+    m = ReleaseMap.fit(us, phis, P, V, L)
+    assert m.throws == 59
+    assert np.asarray(m.a) == pytest.approx(a, abs=1e-4)
+    assert np.asarray(m.B) == pytest.approx(B, abs=1e-3)
+    # and the fitted map reproduces the states it was fitted on
+    p, v = m.state(us[3], L, phis[3])
+    assert p == pytest.approx(P[3], abs=1e-4) and v == pytest.approx(V[3], abs=1e-4)
+
+
+def test_fit_needs_enough_throws():
+    with pytest.raises(ValueError, match="at least 8"):
+        ReleaseMap.fit(np.zeros((3, 3)), np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), L)
+
+
+def test_a_tilt_speed_offset_is_solved_by_the_release_rate():
+    # a ball leaving c m/s slower along the tilt motion, whatever the launch: the model with
+    # that map must release at ω + c / L (same angle, same pan rate) to fly the same throw
+    c = -0.05
+    m = ReleaseMap((0.4, 8.75, 0.0), (0, 0, 0, 0, c, 0), tuple((0.0, 0.0, 0.0) for _ in range(6)), {})
+    k = BallConfig().k
+    tgt = ThrowTarget(math.radians(-12), math.pi - 0.16, 0.55, phi_release=0.16)
+    u0, _ = ThrowModel(L, k).solve(tgt, (0.4, 8.7, 0.5), iters=30, tol=1e-11)
+    u1, _ = ThrowModel(L, k, release=m).solve(tgt, (0.4, 8.7, 0.5), iters=30, tol=1e-11)
+    assert u1 == pytest.approx(u0 + np.array([0.0, -c / L, 0.0]), abs=1e-5)
+
+
+def test_back_to_release_undoes_the_flight():
+    k, g = BallConfig().k, 9.81
+    s0 = (0.29, 0.05, -0.06, -0.7, 0.1, 3.1)
+    s = s0
+    for _ in range(55):
+        s = rk4_step(s, 1e-3, k, g, 0.0, 0.0)
+    p, v = back_to_release(0.055, s, 0.0, k, g)
+    assert np.r_[p, v] == pytest.approx(s0, abs=1e-9)
+    # without drag it is the closed-form parabola run backwards
+    p, v = back_to_release(0.1, (0.0, 0.0, 1.0, 1.0, 0.0, 2.0), 0.0, 0.0, g)
+    assert p == pytest.approx([-0.1, 0.0, 1.0 - 0.2 - 0.5 * g * 0.01], abs=1e-12)
+    assert v == pytest.approx([1.0, 0.0, 2.0 + g * 0.1], abs=1e-12)
+
+
+def test_a_map_is_used_only_under_its_own_settings(tmp_path):
+    sim = SimConfig()
+    m = ReleaseMap((0.4, 8.75, 0.0), (0.0,) * 6, tuple((0.0, 0.0, 0.0) for _ in range(6)), settings_of(sim))
+    path = tmp_path / "map.json"
+    path.write_text(json.dumps(m.to_dict()))
+    assert load_release_map(sim, path) == m
+    assert load_release_map(replace(sim, release_decel=400.0), path) is None
+    assert load_release_map(replace(sim, parallel=False), path) is None
+    assert load_release_map(sim, tmp_path / "missing.json") is None
+
+
+def test_the_shipped_map_holds_for_the_default_rig():
+    m = load_release_map(SimConfig())
+    assert m is not None and m.throws >= 100
+    # the calibration throws fit an affine map to within a few mm/s
+    assert max(m.rms[3:]) < 0.03
