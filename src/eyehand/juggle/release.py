@@ -1,22 +1,22 @@
 """The calibrated release: how a ball really leaves a braking cup, against the planner's model.
 
 :func:`eyehand.juggle.planner.release_state` lets the ball go at the planned instant with the
-cup's velocity. In the simulation (and on a real arm) it does not: it stays in the cup for
-~18 ms more, sliding out along the cone while the cup brakes, and leaves slower and lower
-than planned, by more the faster the throw. So the planner's nominal launch lands off the
-seat, and its Jacobian Ĵ misjudges how the landing moves with the launch (0.65× per radian
-of release angle, 2.2× per rad/s of release rate), which slows the run-to-run correction.
+cup's velocity. In the simulation it does not: it stays in the cup a
+little longer, sliding out along the cone while the cup brakes, so it flies as if it had
+left ~5 mm further along the tilt motion, 0.02 m/s slower along the arm, and, per radian of
+release angle above the pattern's, 0.3 m/s faster (measured at the pattern's 0.55 s throw;
+the faster the throw, the larger the slip).
 
 A :class:`ReleaseMap` corrects the model's release state by an affine function of the
 launch u = (θ'_r, ω_r, ω_pan), expressed in the cup's frame at release (along the arm,
 along the tilt motion, sideways): Δ(p, v) = a + B (u − u_ref). It is fitted on calibration
 throws filmed on the bench (:func:`calibrate`): the juggling rig throws in still air with
-fixed launch offsets, and the ball's free flight 50–60 ms after the release, integrated
-back to the planned release instant, is the state the model should have launched (the
-same kind of ground truth as the tracker's radius calibration, which uses tosses of known
-path). The fitted map ships as ``release_map.json`` beside this module, with the settings
-it was calibrated under; a rig with other settings (flight time, accelerations, cup cant)
-gets no map (:func:`load_release_map`). Regenerate it with
+fixed launch offsets, and the ball's free flight 55 ms after the release, integrated back
+to the planned release instant, is the state the model should have launched (the same kind
+of ground truth as the tracker's radius calibration, which uses tosses of known path). The
+fitted map ships as ``release_map.json`` beside this module, with the settings it was
+calibrated under; a rig with other settings (flight time, accelerations, cup cant, loop
+gains) gets no map (:func:`load_release_map`). Regenerate it with
 ``python tools/juggle_release_calibration.py``.
 """
 

@@ -67,8 +67,8 @@ class SimConfig:
     duration: float = 60.0
     balls: int = 2
     wind: WindConfig = field(default_factory=WindConfig)
-    throw_interval: float = 0.36
-    flight_time: float = 0.55
+    throw_interval: float = 0.43
+    flight_time: float = 0.65
     catch_tilt_deg: float = -12.0
     cup_cant_deg: float = 20.0
     separation_deg: float = 9.0
