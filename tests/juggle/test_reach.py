@@ -167,3 +167,33 @@ def test_cli_bound_bad_input_exits_2(argv, word, capsys):
     assert main(["juggle", "bound", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and word in err[0]
+
+
+def test_perfect_launch_pass_lands_on_the_seat_in_steady_wind():
+    # no gusts: the planner's launch for the exact (steady) wind comes down on the seat, so
+    # the replayed ball passes through it (the planner's 20 ms model step against 1 ms here)
+    from eyehand.juggle.reach import perfect_launch_pass
+
+    sim = SimConfig(wind=WindConfig("steady", speed=0.6))
+    r = perfect_launch_pass(sim, 3, "B", 1, 12.34)
+    assert abs(r["landing_m"][0]) < 1e-3 and abs(r["landing_m"][1]) < 1e-3
+    assert r["seat_miss_m"] < 1e-3
+
+
+def test_summarize_replays_the_drops(tmp_path):
+    from dataclasses import asdict
+
+    from eyehand.juggle.summary import compact, summarize_runs
+
+    sim = SimConfig(duration=30.0, wind=WindConfig("steady", speed=0.6))
+    flight = {"index": 7, "origin": "throw", "thrower": "A", "slot": 0, "t_release": 5.0, "outcome": "dropped",
+              "cause": "rim hit", "true_landing": [-0.07, 0.0, 0.0], "seat_miss": 0.04}
+    d = {"config": {**asdict(sim), "wind": sim.wind.to_dict()}, "seed": 0, "catches": 10, "drops": 1, "throws": 11,
+         "feeds": 1, "longest_run": 10, "wall_time_s": 1.0, "prediction_error_m": {}, "prediction_time_error_s": {},
+         "drop_causes": {"rim hit": 1}, "flights": [flight]}
+    path = tmp_path / "run.json"
+    path.write_text(json.dumps(compact(d)))  # the drop survives compaction
+    summary, md = summarize_runs([path], replay=True)
+    (row,) = summary["drop_replays"]
+    assert row["flight"] == 7 and row["perfect_seat_miss_m"] < 1e-3
+    assert "0 of 1 would still pass" in md

@@ -8,7 +8,13 @@ import pytest
 from eyehand.juggle.config import BallConfig
 from eyehand.juggle.estimator import rk4_step
 from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state
-from eyehand.juggle.release import ReleaseMap, back_to_release, cup_frame, load_release_map, settings_of
+from eyehand.juggle.release import (
+    ReleaseMap,
+    back_to_release,
+    cup_frame,
+    load_release_map,
+    settings_of,
+)
 from eyehand.juggle.sim import SimConfig
 
 L = 0.3
@@ -94,3 +100,23 @@ def test_the_shipped_map_holds_for_the_default_rig():
     assert m is not None and m.throws >= 100
     # the calibration throws fit an affine map to within a few mm/s
     assert max(m.rms[3:]) < 0.03
+
+
+def test_the_shipped_map_predicts_fresh_throws_better_than_the_plain_release():
+    # throws the map was not fitted on (another seed, no offset): the mapped release
+    # state is nearer the ball's measured one than release_state's
+    from eyehand.juggle.release import calibration_throws
+
+    sim = SimConfig(duration=4.0)
+    m = load_release_map(sim)
+    throws = calibration_throws(sim, seed=3)
+    assert len(throws) >= 5
+    plain, mapped = [], []
+    for x in throws:
+        for model, out in ((None, plain), (m, mapped)):
+            p, v = release_state(x["u"], L, x["phi_release"]) if model is None else \
+                model.state(x["u"], L, x["phi_release"])
+            out.append(np.r_[p - x["p"], v - x["v"]])
+    plain, mapped = np.abs(plain).mean(axis=0), np.abs(mapped).mean(axis=0)
+    assert np.linalg.norm(mapped[3:]) < 0.5 * np.linalg.norm(plain[3:])
+    assert np.linalg.norm(mapped[:3]) < 0.5 * np.linalg.norm(plain[:3])

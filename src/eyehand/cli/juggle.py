@@ -234,7 +234,7 @@ def _summarize(args) -> int:
     from eyehand.juggle.summary import compact, summarize_runs
 
     try:
-        summary, md = summarize_runs(args.files)
+        summary, md = summarize_runs(args.files, replay=args.replay_drops)
     except ValueError as e:
         return _usage(str(e))
     if args.plots:
@@ -330,6 +330,8 @@ def register(subparsers) -> None:
     p.add_argument("--compact", action="store_true",
                    help="rewrite the inputs without their per-flight logs (keeps the scored errors)")
     p.add_argument("--plots", metavar="DIR", help="write each run's prediction-error and landing-miss PNG here")
+    p.add_argument("--replay-drops", action="store_true",
+                   help="replay each drop with a perfect launch for the exact mean wind (~1 s per drop)")
     p = cmd("report", _report, "regenerate reports/juggle (identification, spec table, flight, tracker, sims)")
     p.add_argument("--out", default="reports/juggle")
     p.add_argument("--seeds", type=int, default=10, help="gusty-wind simulation seeds (0 to skip)")

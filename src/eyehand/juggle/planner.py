@@ -93,6 +93,7 @@ class ThrowModel:
         self.release = release
 
     def release_state(self, u, phi_release: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The ball's position and velocity as it starts its free flight after launch ``u``."""
         if self.release is None:
             return release_state(u, self.L, phi_release)
         return self.release.state(u, self.L, phi_release)
@@ -131,7 +132,7 @@ class ThrowModel:
         method on that Jacobian, which is all a nearby target needs. The Ĵ returned is
         evaluated afresh at the solution: it is the run-to-run correction's model of how
         this launch's landing moves, and the first throw's start guess (the report's ~1 s
-        throw) lies far from the pattern's launch, where Ĵ differs up to threefold."""
+        throw) lies far from the pattern's launch, where Ĵ differs up to twofold."""
         u = np.asarray(u0, float).copy()
         J = self.jacobian(u, target, wind) if J is None else np.asarray(J)
         for _ in range(iters):

@@ -264,3 +264,38 @@ def reach_bound(sim: SimConfig, cfg: JugglerConfig | None = None, *, flights: in
                 "tilt_travel_deg": math.degrees(tilt), "pan_travel_deg": math.degrees(pan),
                 "half_length_m": L, "drag_k_per_m": k, "headings": N_HEADINGS, "seed": seed, "dt_s": dt}
     return ReachBound(total, n_lost, frac, frac * 600.0 / sim.throw_interval, lost, settings)
+
+
+def perfect_launch_pass(sim: SimConfig, seed: int, thrower: str, slot: int, t_release: float,
+                        cfg: JugglerConfig | None = None, dt: float = 1e-3) -> dict:
+    """One flight of a simulation run, thrown perfectly for the exact mean wind.
+
+    The run's wind is a function of its config and seed alone (:class:`~eyehand.juggle.wind.Wind`),
+    so a flight can be replayed: the planner's launch for throw (``thrower``, ``slot``),
+    solved for the run's true mean wind, released exactly (no launch noise, no learning
+    offset) at ``t_release`` and flown through the gusts the real ball met. If even that
+    ball passes farther than the capture radius from every seat the catching cup can reach,
+    the drop it stands for was forced by the gust on any controller that knows only the mean
+    wind; if it comes near a seat, a better launch would have caught it.
+
+    Returns ``{"landing_m": (radial, lateral, time) miss at the catch height,
+    "seat_miss_m": least distance to a reachable seat while descending}``.
+    """
+    from eyehand.juggle.wind import Wind
+
+    cfg = cfg or JugglerConfig()
+    L, k, g = cfg.arm.half_length, cfg.ball.k, cfg.ball.gravity
+    wind = Wind(sim.wind, seed=seed)
+    tgt = throw_target(sim, thrower, slot)
+    th0 = math.radians(10.0)
+    u, _ = _launch(ThrowModel(L, k, g), tgt, np.array([th0, g * sim.flight_time / (2 * L * math.cos(th0)), 0.0]),
+                   tuple(wind.mean[:2]))
+    n_steps = math.ceil(1.6 * sim.flight_time / dt)
+    wind.at(t_release)
+    gusts = np.array([wind.at(t_release + (i + 0.5) * dt)[:2] for i in range(n_steps)])
+    p, v = _release(u[None], L, tgt.phi_release)
+    path = _fly(p, v, lambda i: gusts[i][None], k, g, dt, n_steps)
+    desc = np.concatenate([np.zeros((1, 1), bool), np.diff(path[..., 2], axis=0) < 0], 0)
+    desc[: int(0.3 * sim.flight_time / dt)] = False
+    seat = _closest(path, desc, L, 0.0 if thrower == "B" else math.pi, cfg.tilt.travel, cfg.pan.travel)
+    return {"landing_m": [float(x) for x in _land_miss(path, tgt, L, dt)[0]], "seat_miss_m": float(seat[0])}

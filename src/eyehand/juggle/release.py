@@ -3,9 +3,9 @@
 :func:`eyehand.juggle.planner.release_state` lets the ball go at the planned instant with the
 cup's velocity. In the simulation it does not: it stays in the cup a
 little longer, sliding out along the cone while the cup brakes, so it flies as if it had
-left ~5 mm further along the tilt motion, 0.02 m/s slower along the arm, and, per radian of
-release angle above the pattern's, 0.3 m/s faster (measured at the pattern's 0.55 s throw;
-the faster the throw, the larger the slip).
+left 6 mm further along the tilt motion, 0.03 m/s slower along the arm and 0.02 m/s faster
+along the tilt motion, and 0.3 m/s faster still per radian of release angle above the
+pattern's (measured at the pattern's 0.65 s throw).
 
 A :class:`ReleaseMap` corrects the model's release state by an affine function of the
 launch u = (θ'_r, ω_r, ω_pan), expressed in the cup's frame at release (along the arm,
@@ -118,7 +118,9 @@ def settings_of(sim) -> dict:
 
 
 def load_release_map(sim, path: Path = MAP_PATH) -> ReleaseMap | None:
-    """The shipped map if it was calibrated under ``sim``'s settings, else None."""
+    """The shipped map if it was calibrated under ``sim``'s settings, else None (it was
+    calibrated with the default :class:`~eyehand.juggle.config.JugglerConfig`: arm, cups
+    and ball)."""
     if not path.exists():
         return None
     m = ReleaseMap.from_dict(json.loads(path.read_text()))

@@ -26,7 +26,40 @@ def compact(d: dict) -> dict:
     out["true_landings"] = _scored(d, "true_landing")
     out["outcomes"] = {o: sum(f["outcome"] == o for f in d.get("flights", []))
                        for o in ("caught", "dropped", "empty", "flying")}
+    out["dropped_flights"] = _dropped(d)
     return out
+
+
+def _dropped(d: dict) -> list:
+    """The per-flight records of the dropped flights (kept in a compacted result)."""
+    if "dropped_flights" in d:
+        return d["dropped_flights"]
+    return [f for f in d.get("flights", []) if f["outcome"] == "dropped"]
+
+
+def replay_drops(runs) -> list[dict]:
+    """Every dropped throw of ``runs`` [(name, result dict)], replayed with a perfect launch
+    for the run's exact mean wind through the gusts the ball really met
+    (:func:`eyehand.juggle.reach.perfect_launch_pass`, default arm and travel)."""
+    from dataclasses import fields
+
+    from eyehand.juggle.reach import perfect_launch_pass
+    from eyehand.juggle.sim import SimConfig
+    from eyehand.juggle.wind import WindConfig
+
+    rows = []
+    for name, d in runs:
+        cfg = d["config"]
+        known = {f.name for f in fields(SimConfig)}
+        sim = SimConfig(**{k: v for k, v in cfg.items() if k in known and k != "wind"}, wind=WindConfig(**cfg["wind"]))
+        for f in _dropped(d):
+            if f["origin"] != "throw" or f["thrower"] not in "AB":
+                continue
+            r = perfect_launch_pass(sim, d["seed"], f["thrower"], f["slot"], f["t_release"])
+            rows.append({"file": name, "flight": f["index"], "t_release": f["t_release"], "cause": f["cause"],
+                         "landing_m": f.get("true_landing"), "seat_miss_m": f.get("seat_miss"),
+                         "perfect_landing_m": r["landing_m"], "perfect_seat_miss_m": r["seat_miss_m"]})
+    return rows
 
 
 def learning_ensemble(results: list, throws: int = 12) -> dict | None:
@@ -49,8 +82,9 @@ def learning_ensemble(results: list, throws: int = 12) -> dict | None:
             "mean_m": mean.tolist(), "se_m": se.tolist(), "at_floor_from_throw": at}
 
 
-def summarize_runs(paths) -> tuple[dict, str]:
-    """Summary dict and markdown table of several ``sim --json`` result files."""
+def summarize_runs(paths, replay: bool = False) -> tuple[dict, str]:
+    """Summary dict and markdown table of several ``sim --json`` result files; with
+    ``replay``, each drop replayed with a perfect mean-wind launch (:func:`replay_drops`)."""
     runs = []
     for p in sorted(Path(x) for x in paths):
         try:
@@ -128,6 +162,26 @@ def summarize_runs(paths) -> tuple[dict, str]:
     if causes:
         lines += ["", "Drop causes, all runs (world-side classification, `juggle.sim.classify_drop`): "
                   + ", ".join(f"{k} {v}" for k, v in summary["pooled_drop_causes"].items()) + "."]
+    if replay and causes:
+        from eyehand.juggle.config import JugglerConfig
+
+        arm, ball = JugglerConfig().arm, JugglerConfig().ball
+        capture = arm.cup_inner_radius - ball.radius
+        rows = summary["drop_replays"] = replay_drops(runs)
+        forced = sum(r["perfect_seat_miss_m"] > capture for r in rows)
+
+        def mm(x, i=None):
+            return "–" if x is None else f"{1000 * (x if i is None else x[i]):+.0f}"
+        lines += ["", f"Each dropped throw replayed with a perfect launch for the run's exact mean wind, flown "
+                  f"through the gusts the ball met (`juggle.reach.perfect_launch_pass`): {forced} of {len(rows)} "
+                  f"would still pass farther than the {1000 * capture:.0f} mm capture radius from every seat the "
+                  "cup can reach, a drop the gust forces on any controller that knows only the mean wind.", "",
+                  "| run | flight | released s | cause | radial landing mm | seat miss mm | perfect launch: radial "
+                  "landing mm | seat miss mm |", "|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            lines.append(f"| {r['file']} | {r['flight']} | {r['t_release']:.1f} | {r['cause']} | "
+                         f"{mm(r['landing_m'], 0)} | {mm(r['seat_miss_m']).lstrip('+')} | "
+                         f"{mm(r['perfect_landing_m'], 0)} | {mm(r['perfect_seat_miss_m']).lstrip('+')} |")
     P, T = summary["pooled_prediction_error_m"], summary["pooled_prediction_time_error_s"]
     PP, PT = summary["pooled_pass_error_m"], summary["pooled_pass_time_error_s"]
     if PP.get("n"):
