@@ -84,8 +84,7 @@ class SimConfig:
     use_wind_estimate: bool = True
     gamma: float = 0.3
     # the first corrections of each learner average its misses (γ_j = max(γ, 1/(j + 1))):
-    # in the learning test (γ 0.5) the mean miss at throw 2 fell from 26 to 14 mm, and the
-    # 3.7 mm floor came at throw 7 instead of 9
+    # the first removes a constant launch bias whole, the next average the noise
     gamma_first: float = 1.0
     learn_gate: float = 0.12
     learn_clip: float = 0.03
@@ -110,8 +109,8 @@ class SimConfig:
     # ζ, α and b; its ω is 150 rad/s for pan and 100 for tilt). Here the identified model's
     # feedforward carries the motion and feedback only corrects what the model misses; at
     # the spec table's ω it turns the 4096-count encoder's quantisation into ±0.1 rad/s of
-    # joint-rate ripple at the release, most of the still-air landing scatter (σ 9.0 mm
-    # along the throw and 12.9 across it, 120 s, seed 1; 4.0 / 2.7 at these)
+    # joint-rate ripple at the release, most of the still-air landing scatter (σ 8.7 mm
+    # along the throw and 14.3 across it, 120 s, seed 1; 2.6 / 2.6 at these)
     pan_wn: float = 40.0
     tilt_wn: float = 50.0
     # plan with the calibrated release (juggle.release), when it was calibrated for these settings
