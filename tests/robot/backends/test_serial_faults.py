@@ -240,10 +240,11 @@ def test_feetech_ctrl_c_holds_where_it_stopped():
     emu, trip, arm = feetech(sleep=sleep)
     with pytest.raises(KeyboardInterrupt):
         arm.command_joints(np.full(5, 1.5), max_speed=0.5)
-    for s in FEETECH_CAL.joints:
-        servo = emu.servos[s.servo_id]
-        # Goal moved back to where the servo was, not left at the stale target (2048 + 978).
+    servos = [emu.servos[s.servo_id] for s in FEETECH_CAL.joints]
+    # Goal moved back to where the servo was, not left at the stale target (2048 + 978);
+    # the hold is a sync write, which has no reply: wait for its bytes to reach the emulator
+    assert eventually(lambda: all(sv.get("Goal_Position") < 2048 + 978 - 100 for sv in servos))
+    for servo in servos:
         assert abs(servo.get("Goal_Position") - servo.get("Present_Position")) <= 2
-        assert servo.get("Goal_Position") < 2048 + 978 - 100
     assert_no_stale_command(arm, lambda: len(emu.received))
     trip.server.close()
