@@ -6,7 +6,7 @@ Runs the rig in still air, without learning, once per launch offset in
 ``eyehand.juggle.release.OFFSETS`` (the default ``SimConfig`` otherwise), fits how the ball
 really leaves the cup against the planner's model (:class:`eyehand.juggle.release.ReleaseMap`)
 and writes it, with the settings it holds for, where ``eyehand juggle sim`` loads it. Prints
-the map and the fit's residuals. ~1 min on two cores.
+the map and the fit's residuals. ~30 s on two cores.
 """
 
 from __future__ import annotations
