@@ -46,6 +46,26 @@ def test_the_launch_wind_moves_toward_the_sensor():
     for k in range(500):
         sim.anemometer.step(k * 1e-3, (0.5, 0.0, 0.0))
     w = sim._launch_wind()
-    # 0.7 of the way from the (still zero) mean estimate to the sensor's ~0.5 m/s
-    assert w[0] == pytest.approx(0.7 * sim.anemometer.mean()[0]) and abs(w[0] - 0.35) < 0.03
+    # anemometer_gain of the way from the (still zero) mean estimate to the sensor's ~0.5 m/s
+    gain = sim.sim.anemometer_gain
+    assert w[0] == pytest.approx(gain * sim.anemometer.mean()[0]) and abs(w[0] - gain * 0.5) < 0.03
     assert JuggleSim(SimConfig(duration=1.0)).anemometer is None
+
+
+def test_the_last_reading_follows_gusts_better_than_a_window_average():
+    # on gusts of σ 0.25 m/s and τ 1 s, a 0.4 s average lags the wind of the moment by half
+    # its window more than the sensor does: the default, the last sample, is nearer
+    from eyehand.juggle.wind import Wind
+
+    wind = Wind(WindConfig("gusty", speed=0.0), seed=5)
+    last, avg = Anemometer(seed=6), Anemometer(window=0.4, seed=6)
+    e_last, e_avg = [], []
+    for k in range(1, 100_001):
+        w = wind.at(k * 1e-3)
+        last.step(k * 1e-3, w)
+        avg.step(k * 1e-3, w)
+        if k > 2000 and k % 10 == 0:
+            e_last.append(last.mean() - w[:2])
+            e_avg.append(avg.mean() - w[:2])
+    rms = [float(np.sqrt(np.mean(np.square(e)))) for e in (e_last, e_avg)]
+    assert rms[0] < 0.8 * rms[1]

@@ -95,11 +95,13 @@ class SimConfig:
     wind_gain: float = 0.003
     side_camera: bool = False
     # an optional wind sensor at the rig; a launch is then solved for the slow mean-wind
-    # estimate moved ``anemometer_gain`` of the way toward the sensor's last 0.4 s. 0.7 is
-    # what the gust model predicts: an Ornstein–Uhlenbeck gust (τ 1 s) seen now averages
-    # e^(−t/τ) over the coming flight (0.1–0.75 s after the plan), ≈ 0.67 of itself
+    # estimate moved ``anemometer_gain`` of the way toward the sensor's last reading. What
+    # the gust model predicts: an Ornstein–Uhlenbeck gust (τ 1 s) seen at the plan averages
+    # e^(−t/τ) over the flight (0.165–0.815 s after the plan), 0.62 of itself, and a
+    # reading 0.10 m/s off a gust of σ 0.25 m/s is worth 0.25² / (0.25² + 0.10²) = 0.86 of
+    # it: 0.62 × 0.86 ≈ 0.55
     anemometer: bool = False
-    anemometer_gain: float = 0.7
+    anemometer_gain: float = 0.55
     horizon: float = 0.3
     throw_accel: float = 340.0
     catch_pan_accel: float = 250.0

@@ -62,13 +62,16 @@ class Wind:
 class Anemometer:
     """A wind sensor at the rig (optional; the report had none): the horizontal wind through
     a first-order lag of ``tau`` s, sampled every ``period`` s with Gaussian noise of
-    ``sigma`` m/s per axis. :meth:`mean` averages the samples of the last ``window`` s.
+    ``sigma`` m/s per axis. :meth:`mean` averages the samples of the last ``window`` s;
+    by default that is the last sample alone: on gusts of σ 0.25 m/s and τ 1 s it is
+    0.10 m/s (rms) off the wind of the moment, a 0.4 s average 0.15 m/s (it lags by half
+    its window more than the sensor does).
 
     The simulated wind is uniform in space, so the sensor feels the very air the balls fly
     through. That is optimistic: outdoors a gust changes over the metre between sensor and
     ball."""
 
-    def __init__(self, *, tau: float = 0.1, period: float = 0.05, sigma: float = 0.05, window: float = 0.4,
+    def __init__(self, *, tau: float = 0.1, period: float = 0.05, sigma: float = 0.05, window: float = 0.05,
                  seed: int = 0):
         if not (tau > 0 and period > 0 and sigma >= 0 and window >= period):
             raise ValueError("anemometer needs tau > 0, period > 0, sigma >= 0 and window >= period")
