@@ -197,3 +197,8 @@ def test_summarize_replays_the_drops(tmp_path):
     (row,) = summary["drop_replays"]
     assert row["flight"] == 7 and row["perfect_seat_miss_m"] < 1e-3
     assert "0 of 1 would still pass" in md
+    # a result compacted before the drops were kept: said, not replayed as "0 of 0"
+    old = {k: v for k, v in compact(d).items() if k != "dropped_flights"}
+    path.write_text(json.dumps(old))
+    summary, md = summarize_runs([path], replay=True)
+    assert summary["drop_replays"] == [] and "No dropped throw to replay" in md

@@ -172,12 +172,15 @@ def summarize_runs(paths, replay: bool = False) -> tuple[dict, str]:
 
         def mm(x, i=None):
             return "–" if x is None else f"{1000 * (x if i is None else x[i]):+.0f}"
-        lines += ["", f"Each dropped throw replayed with a perfect launch for the run's exact mean wind, flown "
-                  f"through the gusts the ball met (`juggle.reach.perfect_launch_pass`): {forced} of {len(rows)} "
-                  f"would still pass farther than the {1000 * capture:.0f} mm capture radius from every seat the "
-                  "cup can reach, a drop the gust forces on any controller that knows only the mean wind.", "",
-                  "| run | flight | released s | cause | radial landing mm | seat miss mm | perfect launch: radial "
-                  "landing mm | seat miss mm |", "|---|---|---|---|---|---|---|---|"]
+        if not rows:
+            lines += ["", "No dropped throw to replay (or the results were compacted without their drops)."]
+        else:
+            lines += ["", f"Each dropped throw replayed with a perfect launch for the run's exact mean wind, flown "
+                      f"through the gusts the ball met (`juggle.reach.perfect_launch_pass`): {forced} of {len(rows)} "
+                      f"would still pass farther than the {1000 * capture:.0f} mm capture radius from every seat the "
+                      "cup can reach, a drop the gust forces on any controller that knows only the mean wind.", "",
+                      "| run | flight | released s | cause | radial landing mm | seat miss mm | perfect launch: radial "
+                      "landing mm | seat miss mm |", "|---|---|---|---|---|---|---|---|"]
         for r in rows:
             lines.append(f"| {r['file']} | {r['flight']} | {r['t_release']:.1f} | {r['cause']} | "
                          f"{mm(r['landing_m'], 0)} | {mm(r['seat_miss_m']).lstrip('+')} | "
