@@ -197,6 +197,11 @@ def test_summarize_replays_the_drops(tmp_path):
     (row,) = summary["drop_replays"]
     assert row["flight"] == 7 and row["perfect_seat_miss_m"] < 1e-3
     assert "0 of 1 would still pass" in md
+    # the run's own travel: with the pan held to ±1°, the seat 9° off the cup's centre
+    # azimuth is ≥ L cos 12° × 8° ≈ 41 mm from anything the cup reaches
+    path.write_text(json.dumps({**compact(d), "travel_deg": {"tilt": 30.0, "pan": 1.0}}))
+    (row,) = summarize_runs([path], replay=True)[0]["drop_replays"]
+    assert row["perfect_seat_miss_m"] > 0.3 * math.cos(math.radians(12)) * math.radians(8) - 1e-3
     # a result compacted before the drops were kept: said, not replayed as "0 of 0"
     old = {k: v for k, v in compact(d).items() if k != "dropped_flights"}
     path.write_text(json.dumps(old))

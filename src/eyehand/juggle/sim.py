@@ -357,6 +357,7 @@ class SimResult:
     pass_error_m: dict = field(default_factory=dict)
     pass_time_error_s: dict = field(default_factory=dict)
     release_map: dict | None = None  # the calibrated release the planner used, if any
+    travel_deg: dict | None = None  # the tilt and pan travel, ± degrees (for replaying drops)
 
     def to_dict(self) -> dict:
         return {"schema_version": 1, **asdict(self)}
@@ -859,7 +860,8 @@ class JuggleSim:
             _stats(pred_err), _stats(time_err), self.restitution, _time.perf_counter() - wall0,
             [fl.summary() for fl in flights], self.r2r.history,
             {"frames": frames_seen, "detections": detections}, causes, _stats(pass_err), _stats(pass_time),
-            self.release.to_dict() if self.release is not None else None)
+            self.release.to_dict() if self.release is not None else None,
+            {"tilt": math.degrees(self.cfg.tilt.travel), "pan": math.degrees(self.cfg.pan.travel)})
 
     def _associate(self, img, live, view: int = 0) -> dict:
         """Detections in camera ``view`` for the flights in ``live`` [(flight, predicted

@@ -40,9 +40,12 @@ def _dropped(d: dict) -> list:
 def replay_drops(runs) -> list[dict]:
     """Every dropped throw of ``runs`` [(name, result dict)], replayed with a perfect launch
     for the run's exact mean wind through the gusts the ball really met
-    (:func:`eyehand.juggle.reach.perfect_launch_pass`, default arm and travel)."""
-    from dataclasses import fields
+    (:func:`eyehand.juggle.reach.perfect_launch_pass`; the run's tilt and pan travel when
+    its result records them, else the default arm's)."""
+    import math
+    from dataclasses import fields, replace
 
+    from eyehand.juggle.config import JugglerConfig
     from eyehand.juggle.reach import perfect_launch_pass
     from eyehand.juggle.sim import SimConfig
     from eyehand.juggle.wind import WindConfig
@@ -52,10 +55,15 @@ def replay_drops(runs) -> list[dict]:
         cfg = d["config"]
         known = {f.name for f in fields(SimConfig)}
         sim = SimConfig(**{k: v for k, v in cfg.items() if k in known and k != "wind"}, wind=WindConfig(**cfg["wind"]))
+        arm = JugglerConfig()
+        travel = d.get("travel_deg") or {}
+        for axis in ("tilt", "pan"):
+            if axis in travel:
+                arm = arm.with_axis(replace(getattr(arm, axis), travel=math.radians(travel[axis])))
         for f in _dropped(d):
             if f["origin"] != "throw" or f["thrower"] not in "AB":
                 continue
-            r = perfect_launch_pass(sim, d["seed"], f["thrower"], f["slot"], f["t_release"])
+            r = perfect_launch_pass(sim, d["seed"], f["thrower"], f["slot"], f["t_release"], cfg=arm)
             rows.append({"file": name, "flight": f["index"], "t_release": f["t_release"], "cause": f["cause"],
                          "landing_m": f.get("true_landing"), "seat_miss_m": f.get("seat_miss"),
                          "perfect_landing_m": r["landing_m"], "perfect_seat_miss_m": r["seat_miss_m"]})
