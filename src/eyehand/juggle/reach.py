@@ -25,6 +25,7 @@ import numpy as np
 from eyehand.juggle.config import JugglerConfig
 from eyehand.juggle.planner import ThrowModel, ThrowTarget, release_state, seat_distance
 from eyehand.juggle.sim import SimConfig, throw_target
+from eyehand.juggle.wind import Wind
 
 N_HEADINGS = 24  # mean-wind headings the flights are spread over (the sim draws one per seed)
 REASONS = ("beyond reach", "tilt travel", "pan travel")
@@ -104,9 +105,8 @@ def _launch(model: ThrowModel, tgt: ThrowTarget, u0, wind) -> tuple[np.ndarray, 
     """The planner's launch for ``tgt`` in steady ``wind`` and its Jacobian there; raises
     ValueError when Newton does not land it (a flight time the arm cannot throw)."""
     try:
-        u, _ = model.solve(tgt, u0, wind, iters=20)
-        J = model.jacobian(u, tgt, wind)
-        u, _ = model.solve(tgt, u, wind, iters=8, J=J)
+        u, J = model.solve(tgt, u0, wind, iters=20)
+        u, J = model.solve(tgt, u, wind, iters=8, J=J)
         e = model.error(u, tgt, wind)
     except ValueError:  # Newton stepped to a launch that never comes down to the catch height
         e = np.array([np.inf])
@@ -281,8 +281,6 @@ def perfect_launch_pass(sim: SimConfig, seed: int, thrower: str, slot: int, t_re
     Returns ``{"landing_m": (radial, lateral, time) miss at the catch height,
     "seat_miss_m": least distance to a reachable seat while descending}``.
     """
-    from eyehand.juggle.wind import Wind
-
     cfg = cfg or JugglerConfig()
     L, k, g = cfg.arm.half_length, cfg.ball.k, cfg.ball.gravity
     wind = Wind(sim.wind, seed=seed)

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from eyehand.juggle.config import JugglerConfig
+from eyehand.juggle.estimator import rk4_step
 from eyehand.juggle.planner import release_state
 
 MAP_PATH = Path(__file__).with_name("release_map.json")
@@ -132,8 +134,6 @@ def load_release_map(sim, path: Path = MAP_PATH) -> ReleaseMap | None:
 
 def back_to_release(t0: float, state, t_release: float, k: float, g: float = 9.81):
     """Integrate the still-air drag model from ``state`` at ``t0`` back to ``t_release``."""
-    from eyehand.juggle.estimator import rk4_step
-
     n = max(1, round((t0 - t_release) / 1e-3))
     h = -(t0 - t_release) / n
     s = tuple(float(x) for x in state)
@@ -167,8 +167,6 @@ def calibration_throws(sim, seed: int = 0, offset=(0.0, 0.0, 0.0), cfg=None) -> 
 def calibrate(sim, seed: int = 0, offsets=OFFSETS, cfg=None, processes: int = 1) -> ReleaseMap:
     """Fit a :class:`ReleaseMap` for ``sim``'s settings on calibration throws at each of
     ``offsets`` (one still-air run of ``sim.duration`` each)."""
-    from eyehand.juggle.config import JugglerConfig
-
     cfg = cfg or JugglerConfig()
     jobs = [(sim, seed, o, cfg) for o in offsets]
     if processes > 1:

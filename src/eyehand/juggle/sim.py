@@ -420,8 +420,8 @@ class JuggleSim:
             poses.append(side_camera(width=arm.image_width, image_height=arm.image_height, hfov_deg=arm.camera_hfov_deg))
         self.views = [self._view(cam, c_T_w, seed + 7919 * i) for i, (cam, c_T_w) in enumerate(poses)]
         self.k_model = self.cfg.ball.k * sim.model_cd_scale
-        self.release = load_release_map(sim) if sim.release_map else None
-        self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity, self.release)
+        self.model = ThrowModel(self.L, self.k_model, self.cfg.ball.gravity,
+                                load_release_map(sim) if sim.release_map else None)
         # per update at most 0.02 rad of release angle, 0.5 rad/s of tilt rate and 0.05 rad of
         # pan (radial planes) or 0.2 rad/s of pan rate (parallel planes): ~1.5 and ~5 cm sideways
         self.r2r = RunToRun(sim.gamma, max_step=(0.02, 0.5, 0.2 if sim.parallel else 0.05),
@@ -860,7 +860,7 @@ class JuggleSim:
             _stats(pred_err), _stats(time_err), self.restitution, _time.perf_counter() - wall0,
             [fl.summary() for fl in flights], self.r2r.history,
             {"frames": frames_seen, "detections": detections}, causes, _stats(pass_err), _stats(pass_time),
-            self.release.to_dict() if self.release is not None else None,
+            self.model.release.to_dict() if self.model.release is not None else None,
             {"tilt": math.degrees(self.cfg.tilt.travel), "pan": math.degrees(self.cfg.pan.travel)})
 
     def _associate(self, img, live, view: int = 0) -> dict:

@@ -173,8 +173,8 @@ def summarize_runs(paths, replay: bool = False) -> tuple[dict, str]:
     if replay and causes:
         from eyehand.juggle.config import JugglerConfig
 
-        arm, ball = JugglerConfig().arm, JugglerConfig().ball
-        capture = arm.cup_inner_radius - ball.radius
+        jc = JugglerConfig()
+        capture = jc.arm.cup_inner_radius - jc.ball.radius
         rows = summary["drop_replays"] = replay_drops(runs)
         forced = sum(r["perfect_seat_miss_m"] > capture for r in rows)
 
