@@ -100,8 +100,11 @@ def _sim(args) -> int:
         gains = {k: v for k, v in (("pan_wn", args.pan_wn), ("tilt_wn", args.tilt_wn)) if v is not None}
         if not 0 < args.pan_travel_deg < 180:
             return _usage(f"--pan-travel-deg {args.pan_travel_deg}: must be in (0, 180)")
+        if not 0 < args.tilt_travel_deg < 90:
+            return _usage(f"--tilt-travel-deg {args.tilt_travel_deg}: must be in (0, 90)")
         jcfg = JugglerConfig()
         jcfg = jcfg.with_axis(replace(jcfg.pan, travel=math.radians(args.pan_travel_deg)))
+        jcfg = jcfg.with_axis(replace(jcfg.tilt, travel=math.radians(args.tilt_travel_deg)))
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
                         model_cd_scale=1.1 if args.biased_model else 1.0,
                         use_wind_estimate=not args.biased_model, side_camera=args.side_camera,
@@ -297,6 +300,7 @@ def register(subparsers) -> None:
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--pan-travel-deg", type=float, default=pan_d,
                    help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
+    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d, help="tilt travel ±, degrees")
     p.add_argument("--pan-wn", type=float,
                    help="pan PID loop frequency while juggling, rad/s (default 40; the spec table's 150)")
     p.add_argument("--tilt-wn", type=float,
