@@ -2,7 +2,7 @@ import pytest
 
 from eyehand.juggle.config import JugglerConfig
 from eyehand.juggle.identify import exact_identification
-from eyehand.juggle.sim import JuggleSim, SimConfig
+from eyehand.juggle.sim import RELEASE_CLEARANCE, JuggleSim, SimConfig
 from eyehand.juggle.wind import WindConfig
 
 
@@ -57,3 +57,29 @@ def test_side_camera_times_the_catch_better():
     first = next(f for f in sim.flights if f.origin == "throw")
     assert first.outcome == "caught" and abs(first.pass_error[1]) < 0.002
     assert res.tracking["detections"] > 1.5 * first.frames  # both cameras saw it
+
+
+def test_throwing_cup_keeps_off_its_ball_after_the_release():
+    # a catch 36° below the horizon raises the other end, the cup that has just thrown, to
+    # +36°, past the 23° where its braking stopped it: swung up at once it hits the ball it
+    # released. Over the 0.1 s after each release the ball must fly free: its velocity
+    # changes by gravity and drag (< 0.1 m/s² × 5 ms) only, where a hit changes it by > 0.1 m/s
+    import math
+    from dataclasses import replace
+
+    import numpy as np
+
+    cfg = JugglerConfig()
+    cfg = cfg.with_axis(replace(cfg.tilt, travel=math.radians(40.0)))
+    sim = JuggleSim(SimConfig(duration=2.2, catch_tilt_deg=-36.0), seed=0, cfg=cfg, ident=exact_identification(cfg))
+    trace = []
+    sim.run(trace=trace)
+    times = np.array([x[0] for x in trace])
+    thrown = [f for f in sim.flights if f.origin == "throw" and f.ball >= 0]
+    assert len(thrown) >= 2
+    g = np.array([0.0, 0.0, -9.81])
+    for f in thrown:
+        idx = np.flatnonzero((times > f.t_release + 0.005) & (times < f.t_release + RELEASE_CLEARANCE))
+        v = np.array([trace[i][5][f.ball] for i in idx])
+        dv = np.diff(v, axis=0) - g * np.diff(times[idx])[:, None]
+        assert np.abs(dv).max() < 0.05, (f.index, np.abs(dv).max())

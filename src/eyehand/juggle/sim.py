@@ -234,6 +234,11 @@ def throw_target(sim: SimConfig, thrower: str, slot: int) -> ThrowTarget:
 
 
 PAN_SPIN = 0.06  # s over which the pan reaches its release rate before the windup
+# s after a release during which the throwing cup may not rise past where its braking
+# stopped it: a cup swung up behind its ball (the other end going down to a catch far below
+# the horizon) would hit it. After 0.1 s the ball is ≥ 0.13 m from the mouth of a cup at
+# any tilt, against 0.074 m of rim radius plus ball radius
+RELEASE_CLEARANCE = 0.1
 
 
 def _pan_profile(throw: dict, t: float):
@@ -558,6 +563,7 @@ class JuggleSim:
         frame_period = 1.0 / self.cfg.arm.fps
         k_next = 0
         throw = None  # the throw in progress: dict
+        clear = None  # (cup, virtual tilt it stopped at, until when) after a release
         catch_for = None  # Flight the arm is catching
         hold_target = (0.0, tilt0)
         parked: set[int] = set()  # balls the helper holds after a drop (world side only)
@@ -656,6 +662,7 @@ class JuggleSim:
                     ref_tilt.w = ref_tilt.a = 0.0
                     if throw["w_pan"] != 0.0:
                         ref_pan.w = ref_pan.a = 0.0
+                    clear = (cup, th_r + w_r * w_r / (2 * sim.release_decel), throw["t_rel"] + RELEASE_CLEARANCE)
                     throw = None
                     k_next += 1
             if throw is None or not throw.get("started"):
@@ -695,7 +702,11 @@ class JuggleSim:
                     target = arm_angles(catch_for.catcher, phi_n, self.catch_theta)
                     hold_target = target
                 if throw is None:
-                    ref_tilt.step(max(-self.cfg.tilt.travel, min(self.cfg.tilt.travel, target[1])))
+                    th_cmd = max(-self.cfg.tilt.travel, min(self.cfg.tilt.travel, target[1]))
+                    if clear is not None and t < clear[2]:
+                        cup_c, th_stop, _ = clear
+                        th_cmd = min(th_cmd, th_stop) if cup_c == "A" else max(th_cmd, -th_stop)
+                    ref_tilt.step(th_cmd)
                 if target[0] is not None:
                     ref_pan.step(max(-self.cfg.pan.travel, min(self.cfg.pan.travel, target[0])))
             # ---------------------------------------------------------------- plant + physics
