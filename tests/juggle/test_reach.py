@@ -17,7 +17,7 @@ L = 0.30
 TILT, PAN = math.radians(30.0), math.radians(10.0)
 
 REPORT_PATTERN = {"flight_time": 0.86, "throw_interval": 0.57, "separation_deg": 7.5}
-REPORT_CFG = JugglerConfig(pan=replace(JugglerConfig().pan, travel=math.radians(10.0)))
+REPORT_CFG = JugglerConfig(tilt=replace(JugglerConfig().tilt, travel=TILT), pan=replace(JugglerConfig().pan, travel=PAN))
 
 
 def sph(r, phi_deg, th_deg):
@@ -159,7 +159,7 @@ def test_cli_bound_text_is_one_line(capsys):
     (["--capture-mm", "-1"], "--capture-mm"),
     (["--throw-interval", "0.2"], "--throw-interval"),
     (["--tilt-travel-deg", "95"], "--tilt-travel-deg"),
-    (["--catch-tilt-deg", "-40"], "--catch-tilt-deg"),
+    (["--catch-tilt-deg", "-50"], "--catch-tilt-deg"),  # beyond the ±40° tilt travel
     (["--flights", "0"], "--flights"),
     (["--wind-speed", "-1"], "--wind-speed"),
 ])

@@ -50,11 +50,13 @@ class AxisConfig:
     encoder_counts : int
         Counts per output revolution; the position register wraps at this count.
     travel : float
-        Travel limit ± this angle. Tilt ±30°, the report's requirement. Pan ±20°: the report
-        requires ±10° ("only required to traverse"), enough to separate the two balls'
-        planes in still air; catching in 0.5 m/s gusty wind needs the cup to follow balls
-        blown 20–60 mm sideways, so the modelled stage turns twice that (pan-tilt stages
-        commonly turn far more; the inertia and friction stay the report's).
+        Travel limit ± this angle. The report requires the tilt to travel ±30° and the pan
+        ±10° ("only required to traverse"): enough for its ~1 s throw in still air. The
+        modelled stage turns further, because catching in 0.5 m/s gusty wind needs it (the
+        inertia and friction stay the report's; pan-tilt stages commonly turn far more).
+        Pan ±20°: the cup follows balls blown 20–60 mm sideways. Tilt ±40°: a ball blown
+        70–100 mm short comes down through the cups' sphere 33–39° below the horizon; at
+        ±30° such balls hit the rim or fell past (6 of the 7 drops in 10 × 600 s).
     """
 
     name: str
@@ -115,7 +117,7 @@ class AxisConfig:
 
 def default_tilt() -> AxisConfig:
     return AxisConfig("tilt", J_eff=2.724e-3, F_v=2.30e-3, F_c=0.025, F_s=0.035,
-                      amp_gain=0.1012, amp_offset=0.0042, travel=np.radians(30.0))
+                      amp_gain=0.1012, amp_offset=0.0042, travel=np.radians(40.0))
 
 
 def default_pan() -> AxisConfig:
