@@ -24,6 +24,8 @@ def test_flight_single_throw_text(capsys):
     (["juggle", "flight", "--dt-ms", "0"], "--dt-ms"),
     (["juggle", "sim", "--duration", "0"], "--duration"),
     (["juggle", "sim", "--pan-wn", "-1"], "pan_wn"),
+    (["juggle", "sim", "--tilt-travel-deg", "95"], "--tilt-travel-deg"),
+    (["juggle", "sim", "--pan-travel-deg", "0"], "--pan-travel-deg"),
     (["juggle", "track", "--frames", "0"], "--frames"),
 ])
 def test_bad_input_exits_2_with_message(argv, word, capsys):

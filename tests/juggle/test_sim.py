@@ -62,8 +62,9 @@ def test_side_camera_times_the_catch_better():
 def test_throwing_cup_keeps_off_its_ball_after_the_release():
     # a catch 36° below the horizon raises the other end, the cup that has just thrown, to
     # +36°, past the 23° where its braking stopped it: swung up at once it hits the ball it
-    # released. Over the 0.1 s after each release the ball must fly free: its velocity
-    # changes by gravity and drag (< 0.1 m/s² × 5 ms) only, where a hit changes it by > 0.1 m/s
+    # released. Over the 0.1 s after each release the ball must fly free: between trace
+    # samples (5 ms) its velocity changes by gravity and drag only (drag ~1.2 m/s² at 3 m/s:
+    # 6 mm/s), where a hit changes it by 0.3 m/s
     import math
     from dataclasses import replace
 

@@ -300,7 +300,8 @@ def register(subparsers) -> None:
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
     p.add_argument("--pan-travel-deg", type=float, default=pan_d,
                    help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
-    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d, help="tilt travel ±, degrees")
+    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d,
+                   help="tilt travel ±, degrees (the report requires 30; the modelled stage turns 40)")
     p.add_argument("--pan-wn", type=float,
                    help="pan PID loop frequency while juggling, rad/s (default 40; the spec table's 150)")
     p.add_argument("--tilt-wn", type=float,
