@@ -23,7 +23,7 @@ class Specs:
     """The report's specifications (both axes), plus our reading of 'tracks a 2 Hz sinusoid'.
 
     ``step`` is the step size per axis used for the step metrics (rad); the pan step is the
-    report's 0.1 rad, the tilt step a quarter of the ±30° travel.
+    report's 0.1 rad, the tilt step about a quarter of the report's ±30° travel.
     """
 
     overshoot_pct: float = 5.0
