@@ -27,7 +27,7 @@ from eyehand.juggle.wind import WindConfig
 ROOT = Path(__file__).resolve().parents[1]
 PATTERNS = ((0.86, 0.57), (0.75, 0.50), (0.65, 0.43), (0.55, 0.36))  # (flight time T, throw interval h), s
 CAPTURES_MM = (20, 30, 50)
-MECHANISMS = {"report": (30.0, 10.0), "wide": (45.0, 25.0), "sim": (40.0, 20.0)}  # tilt, pan travel ±, °
+MECHANISMS = {"report": (30.0, 10.0), "wide": (45.0, 25.0), "sim": (45.0, 20.0)}  # tilt, pan travel ±, °
 # the simulation's own pattern (SimConfig defaults): T, h, plane separation, with the "sim" travel
 SIM_PATTERN = (SimConfig.flight_time, SimConfig.throw_interval, SimConfig.separation_deg)
 CATCH_TILT_DEG = -12.0

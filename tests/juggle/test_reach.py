@@ -159,7 +159,7 @@ def test_cli_bound_text_is_one_line(capsys):
     (["--capture-mm", "-1"], "--capture-mm"),
     (["--throw-interval", "0.2"], "--throw-interval"),
     (["--tilt-travel-deg", "95"], "--tilt-travel-deg"),
-    (["--catch-tilt-deg", "-50"], "--catch-tilt-deg"),  # beyond the ±40° tilt travel
+    (["--catch-tilt-deg", "-50"], "--catch-tilt-deg"),  # beyond the ±45° tilt travel
     (["--flights", "0"], "--flights"),
     (["--wind-speed", "-1"], "--wind-speed"),
 ])

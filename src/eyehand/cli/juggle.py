@@ -301,7 +301,7 @@ def register(subparsers) -> None:
     p.add_argument("--pan-travel-deg", type=float, default=pan_d,
                    help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
     p.add_argument("--tilt-travel-deg", type=float, default=tilt_d,
-                   help="tilt travel ±, degrees (the report requires 30; the modelled stage turns 40)")
+                   help="tilt travel ±, degrees (the report requires 30; the modelled stage turns 45)")
     p.add_argument("--pan-wn", type=float,
                    help="pan PID loop frequency while juggling, rad/s (default 40; the spec table's 150)")
     p.add_argument("--tilt-wn", type=float,

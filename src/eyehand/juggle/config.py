@@ -54,9 +54,10 @@ class AxisConfig:
         ±10° ("only required to traverse"): enough for its ~1 s throw in still air. The
         modelled stage turns further, because catching in 0.5 m/s gusty wind needs it (the
         inertia and friction stay the report's; pan-tilt stages commonly turn far more).
-        Pan ±20°: the cup follows balls blown 20–60 mm sideways. Tilt ±40°: a ball blown
-        70–100 mm short comes down through the cups' sphere 33–39° below the horizon; at
-        ±30° such balls hit the rim or fell past (6 of the 7 drops in 10 × 600 s).
+        Pan ±20°: the cup follows balls blown 20–60 mm sideways. Tilt ±45°: a ball blown
+        70–100 mm short comes down through the cups' sphere 33–42° below the horizon; at
+        ±30° such balls hit the rim or fell past (6 of the 7 drops in 10 × 600 s), at ±40°
+        the worst of them still met the rim (1 drop).
     """
 
     name: str
@@ -117,7 +118,7 @@ class AxisConfig:
 
 def default_tilt() -> AxisConfig:
     return AxisConfig("tilt", J_eff=2.724e-3, F_v=2.30e-3, F_c=0.025, F_s=0.035,
-                      amp_gain=0.1012, amp_offset=0.0042, travel=np.radians(40.0))
+                      amp_gain=0.1012, amp_offset=0.0042, travel=np.radians(45.0))
 
 
 def default_pan() -> AxisConfig:

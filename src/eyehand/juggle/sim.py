@@ -236,7 +236,7 @@ def throw_target(sim: SimConfig, thrower: str, slot: int) -> ThrowTarget:
 PAN_SPIN = 0.06  # s over which the pan reaches its release rate before the windup
 # s after a release during which the throwing cup may not rise past where its braking
 # stopped it: a cup swung up behind its ball (the other end going down to a catch far below
-# the horizon) would hit it. After 0.1 s the ball is ≥ 0.13 m from the mouth of a cup at
+# the horizon) would hit it. After 0.1 s the ball is ≥ 0.1 m from the mouth of a cup at
 # any tilt, against 0.074 m of rim radius plus ball radius
 RELEASE_CLEARANCE = 0.1
 
