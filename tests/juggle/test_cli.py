@@ -61,6 +61,13 @@ def test_summarize_pools_runs(tmp_path, capsys):
     assert main(["juggle", "summarize", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert list(out["pooled_drop_causes"].items()) == [("rim hit", 4), ("bounce-out", 3)]
+    # clean runs say so, runs with drops do not
+    (tmp_path / "c.json").write_text(json.dumps({**run, "seed": 5, "drops": 0, "drop_causes": {}}))
+    (tmp_path / "d.json").write_text(json.dumps({**run, "seed": 6, "drops": 0, "drop_causes": {}}))
+    assert main(["juggle", "summarize", str(tmp_path / "c.json"), str(tmp_path / "d.json")]) == 0
+    assert "No drops in any of the 2 runs." in capsys.readouterr().out
+    assert main(["juggle", "summarize", str(tmp_path / "a.json"), str(tmp_path / "c.json")]) == 0
+    assert "No drops" not in capsys.readouterr().out
     (tmp_path / "bad.json").write_text("{}")
     assert main(["juggle", "summarize", str(tmp_path / "bad.json")]) == 2
     assert "bad.json" in capsys.readouterr().err

@@ -170,6 +170,8 @@ def summarize_runs(paths, replay: bool = False) -> tuple[dict, str]:
     if causes:
         lines += ["", "Drop causes, all runs (world-side classification, `juggle.sim.classify_drop`): "
                   + ", ".join(f"{k} {v}" for k, v in summary["pooled_drop_causes"].items()) + "."]
+    elif not any(d["drops"] for _, d in runs):
+        lines += ["", f"No drops in {'the run' if len(runs) == 1 else f'any of the {len(runs)} runs'}."]
     if replay and causes:
         from eyehand.juggle.config import JugglerConfig
 
