@@ -118,7 +118,7 @@ the −30° tilt limit.
             + f"""
 ## The simulation's pattern (`eyehand juggle sim` defaults)
 
-T {SIM_PATTERN[0]} s every {SIM_PATTERN[1]} s, ball planes ±{SIM_PATTERN[2]:g}°, tilt ±30°, pan ±20°, no forecast.
+T {SIM_PATTERN[0]} s every {SIM_PATTERN[1]} s, ball planes ±{SIM_PATTERN[2]:g}°, tilt ±{MECHANISMS['sim'][0]:g}°, pan ±{MECHANISMS['sim'][1]:g}°, no forecast.
 
 """ + _table(sim_rows, ("T s (h s)", "plane separation ±°"), lambda r: (
                 f"{r['flight_time_s']:.2f} ({r['throw_interval_s']:.2f})", f"{r['separation_deg']:g}")))
