@@ -114,7 +114,11 @@ def test_classify_drop_order():
     assert classify_drop(f, 0.05) == "rim hit"
     f.contact_gap = 0.01
     assert classify_drop(f, 0.05) == "bounce-out"
+    # a prediction 40 mm off: a ball that met the rim was missed for it, a ball that came
+    # down inside the opening and left was not
     f.final_error = 0.04
+    assert classify_drop(f, 0.05) == "bounce-out"
+    f.contact_gap = 0.08
     assert classify_drop(f, 0.05) == "wrong catch point"
     # a path that passed 31 mm from every reachable seat: out of reach at 30 mm capture,
     # not when the capture is wider (or unknown)

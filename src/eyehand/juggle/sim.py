@@ -189,25 +189,26 @@ def classify_drop(f: Flight, cup_radius: float, capture: float | None = None) ->
     """Why flight ``f`` was dropped, from the world's side (scoring only; first match wins):
     it touched the other ball; the tracker fed it the other ball's image; its path never
     came within ``capture`` (the opening less the ball's radius) of a seat the catching cup
-    can reach within its travel, so no controller could have caught it; the last catch
-    prediction was > 25 mm from where the ball really crossed the cups' sphere; it never
-    touched a cup although the prediction was good (the cup could not get there: pan
-    travel, or a landing outside the cups' reach); it first touched the cup more than the
-    opening radius from the seat (rim); or it touched inside the opening and still left
-    (bounce-out)."""
+    can reach within its travel, so no controller could have caught it; it first touched
+    the cup inside the opening and still left (bounce-out: the cup was where the ball came
+    down, however good the prediction); the last catch prediction was > 25 mm from where
+    the ball really crossed the cups' sphere; it never touched a cup although the
+    prediction was good (the cup could not get there: pan travel, or a landing outside the
+    cups' reach); or it first touched the cup more than the opening radius from the seat
+    (rim)."""
     if f.ball_hit:
         return "ball-ball collision"
     if f.swaps:
         return "tracker swap"
     if capture is not None and f.seat_miss is not None and f.seat_miss > capture:
         return "out of reach"
+    if f.t_contact is not None and f.contact_gap is not None and f.contact_gap <= cup_radius:
+        return "bounce-out"
     if f.final_error is not None and f.final_error > 0.025:
         return "wrong catch point"
     if f.t_contact is None:
         return "cup not there" if f.final_error is not None else "no prediction"
-    if f.contact_gap is not None and f.contact_gap > cup_radius:
-        return "rim hit"
-    return "bounce-out"
+    return "rim hit"
 
 
 def ball_plane_pan(sim: SimConfig, slot: int) -> float:
