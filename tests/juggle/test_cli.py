@@ -87,6 +87,10 @@ def test_summarize_compact_keeps_the_scored_errors(tmp_path, capsys):
     assert "flights" not in d and d["true_errors"] == [[0.004, 0.001]] and d["outcomes"]["caught"] == 1
     assert main(["juggle", "summarize", str(f), "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == first
+    # compacting a compacted result changes nothing
+    assert main(["juggle", "summarize", str(f), "--compact", "--json"]) == 0
+    capsys.readouterr()
+    assert json.loads(f.read_text()) == d
 
 
 def test_summarize_plots_each_run(tmp_path, capsys):

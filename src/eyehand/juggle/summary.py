@@ -24,8 +24,8 @@ def compact(d: dict) -> dict:
     out["true_errors"] = _scored(d, "true_error")
     out["pass_errors"] = _scored(d, "pass_error")
     out["true_landings"] = _scored(d, "true_landing")
-    out["outcomes"] = {o: sum(f["outcome"] == o for f in d.get("flights", []))
-                       for o in ("caught", "dropped", "empty", "flying")}
+    out["outcomes"] = d["outcomes"] if "outcomes" in d and "flights" not in d else \
+        {o: sum(f["outcome"] == o for f in d.get("flights", [])) for o in ("caught", "dropped", "empty", "flying")}
     out["dropped_flights"] = _dropped(d)
     return out
 
