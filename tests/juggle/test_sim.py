@@ -1,3 +1,7 @@
+import math
+from dataclasses import replace
+
+import numpy as np
 import pytest
 
 from eyehand.juggle.config import JugglerConfig
@@ -65,11 +69,6 @@ def test_throwing_cup_keeps_off_its_ball_after_the_release():
     # released. Over the 0.1 s after each release the ball must fly free: between trace
     # samples (5 ms) its velocity changes by gravity and drag only (drag ~1.2 m/s² at 3 m/s:
     # 6 mm/s), where a hit changes it by 0.3 m/s
-    import math
-    from dataclasses import replace
-
-    import numpy as np
-
     cfg = JugglerConfig()
     cfg = cfg.with_axis(replace(cfg.tilt, travel=math.radians(40.0)))
     sim = JuggleSim(SimConfig(duration=2.2, catch_tilt_deg=-36.0), seed=0, cfg=cfg, ident=exact_identification(cfg))

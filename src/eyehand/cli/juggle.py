@@ -11,6 +11,22 @@ import sys
 from pathlib import Path
 
 
+def _arm_with_travel(args):
+    """The default :class:`JugglerConfig` with ``--tilt-travel-deg`` and ``--pan-travel-deg``;
+    raises ValueError naming the flag that is out of range."""
+    from dataclasses import replace
+
+    from eyehand.juggle.config import JugglerConfig
+
+    cfg = JugglerConfig()
+    for axis, limit in (("tilt", 90), ("pan", 180)):
+        deg = getattr(args, f"{axis}_travel_deg")
+        if not 0 < deg < limit:
+            raise ValueError(f"--{axis}-travel-deg {deg}: must be in (0, {limit})")
+        cfg = cfg.with_axis(replace(cfg.axis(axis), travel=math.radians(deg)))
+    return cfg
+
+
 def _emit(args, payload: dict, text: str) -> int:
     if args.json:
         print(json.dumps(payload, indent=2, default=float))
@@ -82,9 +98,6 @@ def _track(args) -> int:
 
 
 def _sim(args) -> int:
-    from dataclasses import replace
-
-    from eyehand.juggle.config import JugglerConfig
     from eyehand.juggle.report import learning_curve, sim_plots
     from eyehand.juggle.sim import JuggleSim, SimConfig
     from eyehand.juggle.wind import WindConfig
@@ -98,13 +111,7 @@ def _sim(args) -> int:
         if args.gamma is not None:
             learn["gamma"] = args.gamma
         gains = {k: v for k, v in (("pan_wn", args.pan_wn), ("tilt_wn", args.tilt_wn)) if v is not None}
-        if not 0 < args.pan_travel_deg < 180:
-            return _usage(f"--pan-travel-deg {args.pan_travel_deg}: must be in (0, 180)")
-        if not 0 < args.tilt_travel_deg < 90:
-            return _usage(f"--tilt-travel-deg {args.tilt_travel_deg}: must be in (0, 90)")
-        jcfg = JugglerConfig()
-        jcfg = jcfg.with_axis(replace(jcfg.pan, travel=math.radians(args.pan_travel_deg)))
-        jcfg = jcfg.with_axis(replace(jcfg.tilt, travel=math.radians(args.tilt_travel_deg)))
+        jcfg = _arm_with_travel(args)
         cfg = SimConfig(duration=args.duration, balls=args.balls, wind=wind,
                         model_cd_scale=1.1 if args.biased_model else 1.0,
                         use_wind_estimate=not args.biased_model, side_camera=args.side_camera,
@@ -139,9 +146,6 @@ def _sim(args) -> int:
 
 
 def _bound(args) -> int:
-    from dataclasses import replace
-
-    from eyehand.juggle.config import JugglerConfig
     from eyehand.juggle.reach import reach_bound
     from eyehand.juggle.sim import SimConfig
     from eyehand.juggle.wind import WindConfig
@@ -153,9 +157,11 @@ def _bound(args) -> int:
     checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
               ("--flights", args.flights >= 1, "must be >= 1"),
               ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
-              ("--tilt-travel-deg", 0 < args.tilt_travel_deg < 90, "must be in (0, 90)"),
-              ("--pan-travel-deg", 0 < args.pan_travel_deg < 180, "must be in (0, 180)"),
               ("--catch-tilt-deg", abs(args.catch_tilt_deg) <= args.tilt_travel_deg, "must lie within the tilt travel"))
+    try:
+        cfg = _arm_with_travel(args)
+    except ValueError as e:
+        return _usage(str(e))
     for flag, ok, why in checks:
         if not ok:
             return _usage(f"{flag} {getattr(args, flag[2:].replace('-', '_'))}: {why}")
@@ -169,9 +175,6 @@ def _bound(args) -> int:
     except ValueError as e:
         return _usage(f"--flight-time {args.flight_time} / --throw-interval {args.throw_interval}: {e}")
     try:
-        cfg = JugglerConfig()
-        cfg = replace(cfg, tilt=replace(cfg.tilt, travel=math.radians(args.tilt_travel_deg)),
-                      pan=replace(cfg.pan, travel=math.radians(args.pan_travel_deg)))
         capture = None if args.capture_mm is None else args.capture_mm / 1000
         rb = reach_bound(sim, cfg, flights=args.flights, seed=args.seed, capture=capture,
                          launch_noise=args.launch_noise_mm / 1000, gust_forecast=args.gust_forecast)

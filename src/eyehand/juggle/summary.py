@@ -50,10 +50,10 @@ def replay_drops(runs) -> list[dict]:
     from eyehand.juggle.sim import SimConfig
     from eyehand.juggle.wind import WindConfig
 
+    known = {f.name for f in fields(SimConfig)}
     rows = []
     for name, d in runs:
         cfg = d["config"]
-        known = {f.name for f in fields(SimConfig)}
         sim = SimConfig(**{k: v for k, v in cfg.items() if k in known and k != "wind"}, wind=WindConfig(**cfg["wind"]))
         arm = JugglerConfig()
         travel = d.get("travel_deg") or {}
