@@ -3,7 +3,8 @@
 Also reachable as ``python -m eyehand.inspect``.
 
 Exit codes of ``inspect run``: 0 done, 1 cracks found with ``--fail-on-crack``,
-2 usage error, 3 some inputs failed (all others still processed and reported).
+2 usage error, 3 some inputs failed (all others still processed and reported), 4 no tile
+grid found in some photos (``no_grid``: nothing decided for them; others as usual).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from eyehand import __version__
 from eyehand.cli._run import run_command
 from eyehand.cli import inspect_eval
 
-EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED = 0, 1, 2, 3
+EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED, EXIT_NO_GRID = 0, 1, 2, 3, 4
 
 
 def sample_paths() -> list[str]:
@@ -81,14 +82,17 @@ def _cmd_run(args) -> int:
     stems = unique_stems(paths)
     entries = []
     jsonl = open(run_dir / "results.jsonl", "w")
-    failed = 0
+    failed = no_grid = 0
 
     def record(entry: dict):
-        nonlocal failed
+        nonlocal failed, no_grid
         entries.append(entry)
         jsonl.write(json.dumps(entry) + "\n")
         jsonl.flush()
-        if entry["status"] != "ok":
+        if entry["status"] == "no_grid":
+            no_grid += 1
+            print(f"inspect: {entry['path']}: {entry['layout_note']}", file=sys.stderr)
+        elif entry["status"] != "ok":
             failed += 1
             print(f"inspect: {entry['path']}: {entry['error']}", file=sys.stderr)
 
@@ -121,13 +125,16 @@ def _cmd_run(args) -> int:
                 grid = e["grid"]
                 print(f"{e['path']}: {e['layout']} {grid['rows']}x{grid['cols']}, {len(e['tiles'])} tiles, "
                       f"{len(rep)} to replace" + (f" ({' '.join(rep)})" if rep else ""))
-        print(f"{s['images']} images ({s['failed']} failed), {s['tiles']} tiles, {s['replace']} to replace")
+        print(f"{s['images']} images ({s['failed']} failed, {s['no_grid']} with no tile grid), {s['tiles']} tiles, "
+              f"{s['replace']} to replace")
         print(f"results: {run_dir}/report.html  (report.json, tiles.csv, annotated/, masks/)")
     if interrupted:
         print(f"inspect: interrupted; {len(entries)} finished images are in {run_dir}", file=sys.stderr)
         return 130
     if failed:
         return EXIT_INPUT_FAILED
+    if no_grid:
+        return EXIT_NO_GRID
     if args.fail_on_crack and s["replace"] > 0:
         return EXIT_CRACKS
     return EXIT_OK

@@ -53,6 +53,19 @@ class Grid:
     light_grout: bool
     residual_px: float
     image_size: tuple[int, int]  # (width, height)
+    line_evidence: tuple[float, ...] = ()  # per refined line: share of profiles crossing a band
+    line_contrast: tuple[float, ...] = ()  # per refined line: band depth / face brightness
+    line_scatter: tuple[float, ...] = ()  # per refined line: band-centre scatter / pitch
+
+    def pitch_px(self) -> float:
+        """Median side in pixels of the cells between the outermost grout lines."""
+        i0, i1 = self.i_range
+        j0, j1 = self.j_range
+        jj, ii = np.mgrid[j0:max(j1, j0 + 1), i0:max(i1, i0 + 1)]
+        a = self.to_image(np.column_stack([ii.ravel(), jj.ravel()]))
+        b = self.to_image(np.column_stack([ii.ravel() + 1, jj.ravel()]))
+        c = self.to_image(np.column_stack([ii.ravel(), jj.ravel() + 1]))
+        return float(np.median(np.minimum(np.linalg.norm(b - a, axis=1), np.linalg.norm(c - a, axis=1))))
 
     def to_image(self, lattice_pts) -> np.ndarray:
         p = np.column_stack([np.asarray(lattice_pts, float), np.ones(len(lattice_pts))])
@@ -329,7 +342,8 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
     p = _apply(H, lat)
     q = _apply(H, lat + 1e-3 * d_lat)
     n = q - p
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):  # beyond the horizon: NaN, dropped later
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
     offs = np.arange(-half_len, half_len + 1e-9, step_px)
     # x and y apart: an (N, S, 2) broadcast with a length-2 inner axis is several times slower.
     mx = (p[:, 0:1] + offs[None, :] * n[:, 0:1]).astype(np.float32)
@@ -380,7 +394,10 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     sl = offs[li] + np.clip(fl, 0, 1) * step
     sr = offs[ri - 1] + np.clip(fr, 0, 1) * step
     ok &= np.isfinite(sl) & np.isfinite(sr)
-    return sl, sr, ok
+    # Band depth relative to the faces' brightness: the same grout reads the same in shade.
+    with np.errstate(invalid="ignore", divide="ignore"):
+        contrast = (peak - tile_level) / np.maximum(np.abs(tile_level), 16.0)
+    return sl, sr, ok, contrast
 
 
 def _nanmedian_rows(a: np.ndarray) -> np.ndarray:
@@ -432,12 +449,88 @@ def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
     """
     Himg, Wimg = gray.shape
     try:
-        return _fit(gray, _coarse(gray, max_side), Wimg, Himg)
+        return _plausible(_fit(gray, _coarse(gray, max_side), Wimg, Himg))
     except GridNotFound as first:
         try:
-            return _fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg)
+            return _plausible(_fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg))
         except GridNotFound:
             raise first from None
+
+
+#: Plausibility limits of a fitted lattice. Measured on generated walls and real tile photos
+#: (accepted) against road asphalt and fabric-like textures (false lattices): grout bands
+#: are found along ≥ 90 % of a real line and their centres scatter ≤ 0.5 % of the pitch
+#: about the fit; a texture's "lines" show bands along 55–80 % and scatter 2–6 %.
+MIN_MEDIAN_EVIDENCE = 0.85
+MAX_MEDIAN_SCATTER = 0.01
+MAX_RESIDUAL_PITCH = 0.05
+
+
+def _plausible(grid: Grid) -> Grid:
+    """``grid`` when it looks like grout, else :class:`GridNotFound` saying what failed."""
+    ev = float(np.median(grid.line_evidence)) if grid.line_evidence else 0.0
+    sc = float(np.median(grid.line_scatter)) if grid.line_scatter else np.inf
+    pitch = grid.pitch_px()
+    if ev < MIN_MEDIAN_EVIDENCE:
+        raise GridNotFound(f"implausible lattice: grout bands found along only {100 * ev:.0f} % of its lines")
+    if sc > MAX_MEDIAN_SCATTER:
+        raise GridNotFound(f"implausible lattice: its lines are not straight bands (scatter {100 * sc:.1f} % of the pitch)")
+    if grid.residual_px > MAX_RESIDUAL_PITCH * pitch:
+        raise GridNotFound(f"implausible lattice: line crossings {grid.residual_px:.1f} px off one lattice")
+    return grid
+
+
+def _measure_lines(g32, H, i_range, j_range, sign, per_cell):
+    """Re-measure every grout line of lattice ``H`` from profiles across it.
+
+    Returns ``refined`` {axis: {k: line}}, the grout half-widths in lattice units per axis,
+    and per measured line its *evidence*: the share of its in-image profiles that cross a
+    grout band of polarity ``sign``, and the band's contrast relative to the faces'
+    brightness (median over those profiles).
+    """
+    Himg, Wimg = g32.shape
+    refined = {0: {}, 1: {}}
+    halfw = {0: [], 1: []}
+    evidence = {0: {}, 1: {}}
+    lattice_from_image = np.linalg.inv(H)
+    for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
+        # One line beyond each end too: Hough may have missed a short outer line.
+        for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
+            span = (rng_span[0] - 1, rng_span[1] + 1)
+            lat, d_lat = _line_samples(axis, k, span, 1)
+            if len(lat) == 0:
+                continue
+            # The pitch in px along the normal, per sample: profiles reach 35 % of it.
+            pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
+            half_len = float(np.clip(np.median(pitch) * 0.35, 3, max(0.04 * max(Wimg, Himg), 0.15 * np.median(pitch))))
+            # At least ~40 profiles per line, however few (large) tiles are in view.
+            n_per = max(per_cell, int(np.ceil(40 / (span[1] - span[0]))))
+            p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, n_per)
+            inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
+            sl, sr, ok, contrast = _band_edges(prof, offs, sign)
+            ok &= inside
+            if inside.sum() >= 4:
+                evidence[axis][k] = (float(ok.sum() / inside.sum()), float(np.median(contrast[ok])) if ok.any() else 0.0)
+            if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
+                continue
+            centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
+            line = _fit_line(centres)
+            if line is None:
+                continue
+            refined[axis][k] = line
+            # How straight the band is: a grout line's centres scatter a pixel or less
+            # about their fit, the "bands" found in a random texture by the pitch or more.
+            scatter = float(np.median(np.abs(centres @ line[:2] + line[2])))
+            evidence[axis][k] = (*evidence[axis][k], scatter / float(np.median(pitch)))
+            # Grout width in lattice units, from the two edge points of each profile.
+            e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
+            e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
+            halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+    return refined, halfw, evidence
+
+
+def _support(refined) -> int:
+    return min(len(refined[0]), len(refined[1]))
 
 
 def _fit(gray, coarse, Wimg, Himg) -> Grid:
@@ -446,52 +539,22 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     j_range = (j_idx[0], j_idx[-1])
     g32 = gray.astype(np.float32)
 
-    # Polarity: grout brighter or darker than the faces next to it.
-    mid = _apply(H0, np.array([[i + 0.5, j + 0.5] for i in range(*i_range) for j in range(*j_range)] or [[i_range[0] + 0.5, j_range[0] + 0.5]]))
-    on = _apply(H0, np.array([[i, j + 0.5] for i in range(i_range[0], i_range[1] + 1) for j in range(*j_range)] or [[i_range[0], j_range[0] + 0.5]]))
-
-    def sample(pts):
-        pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] < Wimg - 1) & (pts[:, 1] >= 0) & (pts[:, 1] < Himg - 1)]
-        if len(pts) == 0:
-            return np.nan
-        return float(np.median(cv2.remap(g32, pts[:, 0:1].astype(np.float32), pts[:, 1:2].astype(np.float32), cv2.INTER_LINEAR)))
-
-    light = sample(on) > sample(mid)
-    sign = 1.0 if light else -1.0
+    # Polarity: grout brighter or darker than the faces next to it; the one whose bands
+    # are found along more of the lines (a face-centre vs line-sample comparison is fooled
+    # by a crack or a pattern on one of a few visible tiles).
+    trials = {}
+    for sign in (1.0, -1.0):
+        refined, _, evidence = _measure_lines(g32, H0, i_range, j_range, sign, 2)
+        score = sum(e[0] for ax in evidence.values() for e in ax.values())
+        trials[sign] = (_support(refined), score)
+    sign = max(trials, key=lambda s: trials[s])
+    light = sign > 0
 
     H = H0
     # A quick pass (2 profiles per cell) to settle H, then the measuring pass; a false
     # lattice in a textured close-up rarely survives being measured twice.
     for per_cell in (2, 5):
-        refined = {0: {}, 1: {}}
-        halfw = {0: [], 1: []}
-        lattice_from_image = np.linalg.inv(H)
-        for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
-            # One line beyond each end too: Hough may have missed a short outer line.
-            for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
-                # Spacing in px near this line sets the profile half-length.
-                span = (rng_span[0] - 1, rng_span[1] + 1)
-                lat, d_lat = _line_samples(axis, k, span, 1)
-                if len(lat) == 0:
-                    continue
-                # The pitch in px along the normal, per sample: profiles reach 35 % of it.
-                pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
-                half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
-                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, per_cell)
-                inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
-                sl, sr, ok = _band_edges(prof, offs, sign)
-                ok &= inside
-                if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
-                    continue
-                centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
-                line = _fit_line(centres)
-                if line is None:
-                    continue
-                refined[axis][k] = line
-                # Grout width in lattice units, from the two edge points of each profile.
-                e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
-                e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
-                halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+        refined, halfw, evidence = _measure_lines(g32, H, i_range, j_range, sign, per_cell)
         if len(refined[0]) < 2 or len(refined[1]) < 2:
             raise GridNotFound("grout lines could not be measured along their length")
         lat, img = _intersections(refined[0], refined[1])
@@ -505,6 +568,7 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     gh = (float(np.median(halfw[0])), float(np.median(halfw[1])))
     # Re-base indices so the first line found is 0 in each direction.
     T = np.array([[1, 0, i_range[0]], [0, 1, j_range[0]], [0, 0, 1.0]])
+    kept = {ax: [evidence[ax][k] for k in refined[ax]] for ax in (0, 1)}
     return Grid(
         image_from_lattice=H @ T,
         i_range=(0, i_range[1] - i_range[0]),
@@ -513,4 +577,38 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
         light_grout=bool(light),
         residual_px=resid,
         image_size=(Wimg, Himg),
+        line_evidence=tuple(e[0] for ax in (0, 1) for e in kept[ax]),
+        line_contrast=tuple(e[1] for ax in (0, 1) for e in kept[ax]),
+        line_scatter=tuple(e[2] for ax in (0, 1) for e in kept[ax]),
     )
+
+
+def straight_line_directions(gray: np.ndarray, *, min_length: float = 0.5, border: float = 0.08, max_side: int = 512) -> int:
+    """In how many directions (0, 1 or 2) long straight edges run through the photo's interior.
+
+    A close-up of one tile face shows none, or one (grinding streaks, a glaze's ripple); a
+    crack meanders and the face's own edges lie along the border. Two directions at least
+    25° apart mean a lattice, a frame or furniture: more than one face. Segments of at least
+    ``min_length`` × the short image side (probabilistic Hough on the gradient-based Canny
+    edges of a ``max_side`` reduction) whose midpoints lie more than ``border`` × the short
+    side inside the frame are counted.
+    """
+    H, W = gray.shape
+    f = min(1.0, max_side / max(H, W))
+    small = cv2.resize(gray, (max(1, int(W * f)), max(1, int(H * f))), interpolation=cv2.INTER_AREA) if f < 1 else gray
+    edges, _, _ = _edge_map(small)
+    h, w = small.shape
+    side = min(h, w)
+    segs = cv2.HoughLinesP(edges, 1, np.pi / 360, threshold=int(0.25 * side), minLineLength=min_length * side,
+                           maxLineGap=max(2, int(0.02 * side)))
+    if segs is None:
+        return 0
+    x0, y0, x1, y1 = segs.reshape(-1, 4).astype(float).T
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    m = border * side
+    inner = (mx > m) & (mx < w - 1 - m) & (my > m) & (my < h - 1 - m)
+    if not inner.any():
+        return 0
+    angle = np.degrees(np.arctan2(y1 - y0, x1 - x0)[inner]) % 180
+    diff = np.abs((angle[:, None] - angle[None, :] + 90) % 180 - 90)
+    return 2 if diff.max() >= 25 else 1

@@ -70,7 +70,8 @@ def build_report(entries: list[dict], config: dict) -> dict:
         "config": config,
         "summary": {
             "images": len(entries),
-            "failed": len(entries) - len(ok),
+            "failed": sum(e["status"] == "error" for e in entries),
+            "no_grid": sum(e["status"] == "no_grid" for e in entries),
             "tiles": sum(len(e["tiles"]) for e in ok),
             "replace": sum(t["decision"] == "replace" for e in ok for t in e["tiles"]),
         },

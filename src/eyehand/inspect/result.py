@@ -52,7 +52,7 @@ class ImageResult:
     annotated images and masks; they are not part of the report."""
 
     path: str
-    status: str  # "ok" | "error"
+    status: str  # "ok" | "no_grid" (no plausible tile lattice, nothing decided) | "error"
     error: str | None = None
     layout: str | None = None  # "wall" | "single"
     layout_note: str | None = None

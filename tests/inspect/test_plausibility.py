@@ -1,0 +1,70 @@
+"""A lattice is reported only where grout shows along its lines; otherwise ``no_grid``."""
+
+import cv2
+import numpy as np
+import pytest
+
+from eyehand.inspect import inspect_image
+from eyehand.inspect.grid import MAX_MEDIAN_SCATTER, MIN_MEDIAN_EVIDENCE, GridNotFound, find_grid, straight_line_directions
+
+SIZE, PITCH = 600, 100
+
+
+def _canvas(seed=0):
+    rng = np.random.default_rng(seed)
+    return np.clip(200 + rng.normal(0, 3, (SIZE, SIZE)), 0, 255).astype(np.uint8)
+
+
+def _grid(draw_segment):
+    img = _canvas()
+    for k in range(50, SIZE, PITCH):
+        for a in range(0, SIZE, 10):
+            draw_segment(img, k, a)
+    return img
+
+
+def _solid(img, k, a):
+    cv2.line(img, (k, a), (k, a + 10), 90, 5)
+    cv2.line(img, (a, k), (a + 10, k), 90, 5)
+
+
+def test_a_plain_grid_is_found():
+    g = find_grid(_grid(_solid))
+    # Straight 5 px bands: centres on the fitted line to sub-pixel, far inside the limit.
+    assert np.median(g.line_evidence) == pytest.approx(1.0) and np.median(g.line_scatter) < 0.2 * MAX_MEDIAN_SCATTER
+    assert g.pitch_px() == pytest.approx(PITCH, rel=0.01)
+
+
+def test_grout_along_half_of_each_line_is_implausible():
+    # Dashes, 10 px on and 10 off: a band shows along 50 % of each line, under the 85 %
+    # that real grout (broken only by a crack or an occluder here and there) shows.
+    assert MIN_MEDIAN_EVIDENCE > 0.5
+
+    def dashed(img, k, a):
+        if (a // 10) % 2 == 0:
+            _solid(img, k, a)
+
+    with pytest.raises(GridNotFound, match="implausible lattice: grout bands found along only"):
+        find_grid(_grid(dashed))
+
+
+def test_crossing_edges_without_a_lattice_are_no_grid_never_replace():
+    # A window-frame cross: two straight lines, one per direction, no lattice of tiles.
+    img = _canvas()
+    cv2.line(img, (300, 0), (300, SIZE - 1), 60, 6)
+    cv2.line(img, (0, 280), (SIZE - 1, 280), 60, 6)
+    assert straight_line_directions(img) == 2
+    r = inspect_image(img)
+    assert r.status == "no_grid" and r.tiles == () and r.replace_count == 0
+    assert "not inspected as one tile" in r.layout_note
+    assert r.to_dict()["status"] == "no_grid"
+
+
+def test_a_face_with_a_crack_is_still_one_tile():
+    # One meandering dark crack and no straight edges: a close-up of one face.
+    img = _canvas()
+    pts = np.array([[150 + 40 * np.sin(t / 30), t] for t in range(100, 500, 5)], np.int32)
+    cv2.polylines(img, [pts], False, 70, 3)
+    assert straight_line_directions(img) == 0
+    r = inspect_image(img)
+    assert r.status == "ok" and r.layout == "single" and len(r.tiles) == 1
