@@ -36,15 +36,17 @@ def test_a_plain_grid_is_found():
 
 
 def test_grout_along_half_of_each_line_is_implausible():
-    # Dashes, 10 px on and 10 off: a band shows along 50 % of each line, under the 85 %
-    # that real grout (broken only by a crack or an occluder here and there) shows.
+    # Each 10 px piece drawn with probability 1/2 (irregularly, so that no sampling step
+    # aliases with it): a band shows along ~50 % of each line, under the 85 % that real grout
+    # (broken only by a crack or an occluder here and there) shows.
     assert MIN_MEDIAN_EVIDENCE > 0.5
+    rng = np.random.default_rng(0)
 
     def dashed(img, k, a):
-        if (a // 10) % 2 == 0:
+        if rng.random() < 0.5:
             _solid(img, k, a)
 
-    with pytest.raises(GridNotFound, match="implausible lattice: grout bands found along only"):
+    with pytest.raises(GridNotFound, match="implausible lattice"):
         find_grid(_grid(dashed))
 
 

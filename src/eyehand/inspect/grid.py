@@ -15,7 +15,7 @@ cells shrunk by half the measured grout width.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -447,6 +447,42 @@ def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
     GridNotFound
         With the reason, when no lattice of grout lines is found.
     """
+    try:
+        return _find_whole(gray, max_side)
+    except GridNotFound as first:
+        found = []
+        for x0, y0, x1, y1 in _windows(*gray.shape):
+            try:
+                found.append(_shifted(_find_whole(gray[y0:y1, x0:x1], max_side), x0, y0, gray.shape))
+            except GridNotFound:
+                continue
+        if not found:
+            raise first from None
+        # The window whose lattice holds the most measured grout lines, then the straightest.
+        return max(found, key=lambda g: (len(g.line_evidence), -float(np.median(g.line_scatter))))
+
+
+#: Sub-windows (fractions of the width and height: x0, y0, x1, y1) searched when the whole
+#: photo shows no plausible lattice: a tiled region inside a cluttered photo (a floor below a
+#: room, a wall beside a window) is the strongest line structure of some window of it.
+WINDOWS = ((0.0, 0.4, 1.0, 1.0), (0.0, 0.0, 1.0, 0.6), (0.0, 0.0, 0.6, 1.0), (0.4, 0.0, 1.0, 1.0),
+           (0.2, 0.2, 0.8, 0.8), (0.0, 0.5, 0.6, 1.0), (0.4, 0.5, 1.0, 1.0))
+
+
+def _windows(H: int, W: int):
+    for fx0, fy0, fx1, fy1 in WINDOWS:
+        x0, y0, x1, y1 = int(fx0 * W), int(fy0 * H), int(fx1 * W), int(fy1 * H)
+        if min(x1 - x0, y1 - y0) >= 32:
+            yield x0, y0, x1, y1
+
+
+def _shifted(grid: Grid, x0: int, y0: int, shape) -> Grid:
+    """A lattice found in a window, in the whole photo's pixels."""
+    T = np.array([[1.0, 0, x0], [0, 1, y0], [0, 0, 1]])
+    return replace(grid, image_from_lattice=T @ grid.image_from_lattice, image_size=(shape[1], shape[0]))
+
+
+def _find_whole(gray: np.ndarray, max_side: int) -> Grid:
     Himg, Wimg = gray.shape
     try:
         return _plausible(_fit(gray, _coarse(gray, max_side), Wimg, Himg))

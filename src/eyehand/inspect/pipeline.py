@@ -131,7 +131,7 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         ``status`` is ``"error"`` (with the reason) when no tile grid is found under
         ``layout="wall"`` or the image is too small to inspect. Under ``layout="auto"`` a
         photo with no plausible lattice is inspected as one tile only when it looks like
-        one tile face (no long straight edges crossing inside it); otherwise its status is
+        one tile face (no long straight edge runs through its interior); otherwise its status is
         ``"no_grid"``, with the reason in ``layout_note`` and no tiles, so no ``replace``.
     """
     t0 = time.perf_counter()
@@ -150,12 +150,13 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         except GridNotFound as exc:
             if config.layout == "wall":
                 return ImageResult(path, "error", f"no tile grid found ({exc})", layout="wall", image_size=full_size)
-            if straight_line_directions(gray) >= 2:
-                # Straight edges cross in the photo, yet they form no plausible lattice: it
-                # is not one tile face, and judging it as one would read grout as cracks.
-                return ImageResult(path, "no_grid", layout_note=f"no tile grid found ({exc}); straight edges cross "
-                                   "in the photo, so it is not inspected as one tile", image_size=full_size,
-                                   seconds=time.perf_counter() - t0)
+            if straight_line_directions(gray) >= 1:
+                # Long straight edges run through the photo, yet they form no plausible
+                # lattice: it is not one tile face, and judging it as one would read grout
+                # (or a frame, a joint) as cracks.
+                return ImageResult(path, "no_grid", layout_note=f"no tile grid found ({exc}); long straight edges run "
+                                   "through the photo, so it is not inspected as one tile (--layout single forces it)",
+                                   image_size=full_size, seconds=time.perf_counter() - t0)
             note = f"no tile grid found ({exc}); the photo looks like one tile face, inspected as a single tile"
     if grid is not None:
         cells = grid.cells()
