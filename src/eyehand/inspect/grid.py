@@ -56,6 +56,18 @@ class Grid:
     line_evidence: tuple[float, ...] = ()  # per refined line: share of profiles crossing a band
     line_contrast: tuple[float, ...] = ()  # per refined line: band depth / face brightness
     line_scatter: tuple[float, ...] = ()  # per refined line: band-centre scatter / pitch
+    line_axis: tuple[int, ...] = ()  # per refined line: 0 column line, 1 row line
+    #: Running bond ``(head axis, s, direction, phase)``: the lines of ``head`` axis are head
+    #: joints, and line k is one in course r when ``(k - direction · r) mod s == phase``; a
+    #: tile spans s lattice units along the courses. None for stack bond.
+    bond: tuple[int, int, int, int] | None = None
+
+    def weakest_family_evidence(self) -> float:
+        """The lower of the two families' median line evidence (0 when none was measured)."""
+        ev, ax = np.asarray(self.line_evidence), np.asarray(self.line_axis)
+        if len(ev) == 0 or len(ax) != len(ev):
+            return 0.0
+        return float(min(np.median(ev[ax == a]) if (ax == a).any() else 0.0 for a in (0, 1)))
 
     def pitch_px(self) -> float:
         """Median side in pixels of the cells between the outermost grout lines."""
@@ -82,15 +94,15 @@ class Grid:
         frame = np.float32([[0, 0], [W - 1, 0], [W - 1, H - 1], [0, H - 1]])
         hx, hy = self.grout_half
         out = []
-        i0, i1 = self.i_range
-        j0, j1 = self.j_range
-        jj, ii = np.mgrid[j0 - 1 : j1 + 1, i0 - 1 : i1 + 1]
-        jj, ii = jj.ravel(), ii.ravel()
+        jj, ii, wi, wj = self._cell_origins()
         # Every candidate face at once: (cells, 4 corners, 2) image points.
-        lat = np.stack([np.stack([ii + hx, jj + hy], -1), np.stack([ii + 1 - hx, jj + hy], -1),
-                        np.stack([ii + 1 - hx, jj + 1 - hy], -1), np.stack([ii + hx, jj + 1 - hy], -1)], axis=1)
+        lat = np.stack([np.stack([ii + hx, jj + hy], -1), np.stack([ii + wi - hx, jj + hy], -1),
+                        np.stack([ii + wi - hx, jj + wj - hy], -1), np.stack([ii + hx, jj + wj - hy], -1)], axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             corners = self.to_image(lat.reshape(-1, 2)).reshape(-1, 4, 2)
+        if self.bond is not None:  # tiles numbered along the courses, one per s lattice units
+            head, s = self.bond[:2]
+            ii, jj = (ii // s, jj) if head == 0 else (ii, jj // s)
         for j, i, c in zip(jj, ii, corners):
             if not np.isfinite(c).all():
                 continue
@@ -108,6 +120,24 @@ class Grid:
         jmin = min(o[0] for o in out)
         imin = min(o[1] for o in out)
         return [Cell(j - jmin, i - imin, c, p) for j, i, c, p in out]
+
+
+    def _cell_origins(self):
+        """Lattice origins ``(j, i)`` of every candidate face and its size ``(wi, wj)``."""
+        i0, i1 = self.i_range
+        j0, j1 = self.j_range
+        if self.bond is None:
+            jj, ii = np.mgrid[j0 - 1 : j1 + 1, i0 - 1 : i1 + 1]
+            return jj.ravel(), ii.ravel(), 1, 1
+        head, s, direction, phase = self.bond
+        jj, ii = np.mgrid[j0 - s : j1 + 1, i0 - s : i1 + 1]
+        jj, ii = jj.ravel(), ii.ravel()
+        # A face starts at a head joint of its course and spans s lattice units along it.
+        k, course = (ii, jj) if head == 0 else (jj, ii)
+        joint = (k - direction * course) % s == phase
+        lo, hi = (j0 - 1, j1) if head == 0 else (i0 - 1, i1)
+        keep = joint & (course >= lo) & (course <= hi)
+        return jj[keep], ii[keep], (s if head == 0 else 1), (1 if head == 0 else s)
 
 
 def _line_from_rho_theta(rho, theta) -> np.ndarray:
@@ -348,8 +378,15 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
     # x and y apart: an (N, S, 2) broadcast with a length-2 inner axis is several times slower.
     mx = (p[:, 0:1] + offs[None, :] * n[:, 0:1]).astype(np.float32)
     my = (p[:, 1:2] + offs[None, :] * n[:, 1:2]).astype(np.float32)
-    prof = cv2.remap(gray_f32, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    # cv2.remap's maps are images, at most SHRT_MAX (32767) a side: long lines go in chunks.
+    prof = np.concatenate([
+        cv2.remap(gray_f32, mx[a : a + MAX_REMAP], my[a : a + MAX_REMAP], cv2.INTER_LINEAR,
+                  borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        for a in range(0, len(mx), MAX_REMAP)]) if len(mx) else np.zeros((0, len(offs)), np.float32)
     return p, n, prof, offs
+
+
+MAX_REMAP = 30000
 
 
 def _line_samples(fixed_axis, k, span, per_cell):
@@ -504,7 +541,7 @@ MAX_RESIDUAL_PITCH = 0.05
 
 def _plausible(grid: Grid) -> Grid:
     """``grid`` when it looks like grout, else :class:`GridNotFound` saying what failed."""
-    ev = float(np.median(grid.line_evidence)) if grid.line_evidence else 0.0
+    ev = grid.weakest_family_evidence()
     sc = float(np.median(grid.line_scatter)) if grid.line_scatter else np.inf
     pitch = grid.pitch_px()
     if ev < MIN_MEDIAN_EVIDENCE:
@@ -516,18 +553,22 @@ def _plausible(grid: Grid) -> Grid:
     return grid
 
 
-def _measure_lines(g32, H, i_range, j_range, sign, per_cell):
+def _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep=(0.5, 0.5)):
     """Re-measure every grout line of lattice ``H`` from profiles across it.
 
-    Returns ``refined`` {axis: {k: line}}, the grout half-widths in lattice units per axis,
-    and per measured line its *evidence*: the share of its in-image profiles that cross a
-    grout band of polarity ``sign``, and the band's contrast relative to the faces'
-    brightness (median over those profiles).
+    A line is refitted when bands are found along at least ``keep[axis]`` of its in-image
+    profiles. Returns ``refined`` {axis: {k: line}}, the grout half-widths in lattice units
+    per axis, per measured line its *evidence* (the share of its in-image profiles that
+    cross a grout band of polarity ``sign``, the band's contrast relative to the faces'
+    brightness, and for refitted lines the band centres' scatter over the pitch), and its
+    *support* ``(first cell, shares per cell)``: the same share in each cell it runs along
+    (NaN where most of the cell is outside the image).
     """
     Himg, Wimg = g32.shape
     refined = {0: {}, 1: {}}
     halfw = {0: [], 1: []}
     evidence = {0: {}, 1: {}}
+    support = {0: {}, 1: {}}
     lattice_from_image = np.linalg.inv(H)
     for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
         # One line beyond each end too: Hough may have missed a short outer line.
@@ -539,6 +580,7 @@ def _measure_lines(g32, H, i_range, j_range, sign, per_cell):
             # The pitch in px along the normal, per sample: profiles reach 35 % of it.
             pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
             half_len = float(np.clip(np.median(pitch) * 0.35, 3, max(0.04 * max(Wimg, Himg), 0.15 * np.median(pitch))))
+            half_len = min(half_len, 0.25 * max(Wimg, Himg))
             # At least ~40 profiles per line, however few (large) tiles are in view.
             n_per = max(per_cell, int(np.ceil(40 / (span[1] - span[0]))))
             p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, n_per)
@@ -547,7 +589,8 @@ def _measure_lines(g32, H, i_range, j_range, sign, per_cell):
             ok &= inside
             if inside.sum() >= 4:
                 evidence[axis][k] = (float(ok.sum() / inside.sum()), float(np.median(contrast[ok])) if ok.any() else 0.0)
-            if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
+            support[axis][k] = (span[0], inside.reshape(-1, n_per), np.where(ok, contrast, np.nan).reshape(-1, n_per))
+            if ok.sum() < 4 or ok.sum() < keep[axis] * inside.sum():
                 continue
             centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
             line = _fit_line(centres)
@@ -562,11 +605,49 @@ def _measure_lines(g32, H, i_range, j_range, sign, per_cell):
             e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
             e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
             halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
-    return refined, halfw, evidence
+    return refined, halfw, evidence, {ax: _cell_support(support[ax]) for ax in (0, 1)}
+
+
+def _cell_support(lines: dict) -> dict:
+    """Per line, ``(first cell, share per cell)`` of profiles crossing a band at least 40 %
+    as deep as the family's median band (NaN where most of the cell is outside the image).
+
+    The depth gate matters on rough faces (brick, stone), where a shallow dip shows in
+    almost any profile and only the joints are deep.
+    """
+    all_c = np.concatenate([c.ravel() for _, _, c in lines.values()]) if lines else np.zeros(0)
+    ref = float(np.nanmedian(all_c)) if np.isfinite(all_c).any() else np.inf
+    out = {}
+    for k, (t0, inside, c) in lines.items():
+        ins = inside.sum(axis=1)
+        deep = (np.nan_to_num(c, nan=-np.inf) >= 0.4 * ref).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[k] = (t0, np.where(ins >= 0.5 * inside.shape[1], deep / ins, np.nan))
+    return out
 
 
 def _support(refined) -> int:
     return min(len(refined[0]), len(refined[1]))
+
+
+def _refine(g32, H, i_range, j_range, sign, keep):
+    """Two measuring passes (2 then 5 profiles per cell): refined lines, the homography
+    through their crossings, the index ranges, and the last pass's measurements."""
+    # A quick pass to settle H, then the measuring pass; a false lattice in a textured
+    # close-up rarely survives being measured twice.
+    for per_cell in (2, 5):
+        refined, halfw, evidence, support = _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep)
+        if len(refined[0]) < 2 or len(refined[1]) < 2:
+            raise GridNotFound("grout lines could not be measured along their length")
+        lat, img = _intersections(refined[0], refined[1])
+        Hn, _ = cv2.findHomography(lat, img, 0)
+        if Hn is None:
+            raise GridNotFound("refined grout lines do not form a lattice")
+        H = Hn
+        i_range = (min(refined[0]), max(refined[0]))
+        j_range = (min(refined[1]), max(refined[1]))
+    resid = float(np.sqrt(np.mean(np.sum((_apply(H, lat) - img) ** 2, axis=1))))
+    return H, i_range, j_range, refined, halfw, evidence, support, resid
 
 
 def _fit(gray, coarse, Wimg, Himg) -> Grid:
@@ -580,42 +661,96 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     # by a crack or a pattern on one of a few visible tiles).
     trials = {}
     for sign in (1.0, -1.0):
-        refined, _, evidence = _measure_lines(g32, H0, i_range, j_range, sign, 2)
+        refined, _, evidence, _ = _measure_lines(g32, H0, i_range, j_range, sign, 2)
         score = sum(e[0] for ax in evidence.values() for e in ax.values())
         trials[sign] = (_support(refined), score)
     sign = max(trials, key=lambda s: trials[s])
-    light = sign > 0
 
-    H = H0
-    # A quick pass (2 profiles per cell) to settle H, then the measuring pass; a false
-    # lattice in a textured close-up rarely survives being measured twice.
-    for per_cell in (2, 5):
-        refined, halfw, evidence = _measure_lines(g32, H, i_range, j_range, sign, per_cell)
-        if len(refined[0]) < 2 or len(refined[1]) < 2:
-            raise GridNotFound("grout lines could not be measured along their length")
-        lat, img = _intersections(refined[0], refined[1])
-        Hn, _ = cv2.findHomography(lat, img, 0)
-        if Hn is None:
-            raise GridNotFound("refined grout lines do not form a lattice")
-        H = Hn
-        i_range = (min(refined[0]), max(refined[0]))
-        j_range = (min(refined[1]), max(refined[1]))
-    resid = float(np.sqrt(np.mean(np.sum((_apply(H, lat) - img) ** 2, axis=1))))
+    try:
+        stack = _grid(_refine(g32, H0, i_range, j_range, sign, (0.5, 0.5)), sign, Wimg, Himg)
+        if stack.weakest_family_evidence() >= MIN_MEDIAN_EVIDENCE:
+            return stack
+    except GridNotFound as exc:
+        stack, why = None, exc
+    # Running bond: the head joints of one family show in every s-th course only.
+    for head in (0, 1):
+        keep = (0.15, 0.5) if head == 0 else (0.5, 0.15)
+        try:
+            fit = _refine(g32, H0, i_range, j_range, sign, keep)
+        except GridNotFound:
+            continue
+        bond = _detect_bond(fit[6], fit[3], head)
+        if bond is not None:
+            return _grid(fit, sign, Wimg, Himg, bond)
+    if stack is None:
+        raise why
+    return stack
+
+
+#: A running bond is accepted when deep head-joint bands show in the courses its pattern
+#: puts them (median share of profiles ≥ 0.6) and at least 0.4 less in the others (rough
+#: brick shows deep dips along ~40 % of a face; smooth tiles along none).
+BOND_ON, BOND_GAP = 0.6, 0.4
+
+
+def _detect_bond(support, refined, head: int):
+    """``(head axis, s, direction, phase)`` of the running bond the head joints follow, or None.
+
+    Head-joint line ``k`` is a joint in course ``r`` when ``(k - direction · r) mod s ==
+    phase``: half bond s = 2, third bond s = 3 (the lattice pitch along the courses is then
+    a tile width over s).
+    """
+    rows = []  # (k, course, share)
+    for k in refined[head]:
+        t0, shares = support[head][k]
+        rows.extend((k, t0 + t, v) for t, v in enumerate(shares) if np.isfinite(v))
+    if len(rows) < 6:
+        return None
+    k, r, v = (np.array(x) for x in zip(*rows))
+    best = None
+    for s in (2, 3):
+        for direction in ((1,) if s == 2 else (1, -1)):
+            for phase in range(s):
+                on = (k - direction * r) % s == phase
+                if on.sum() < 3 or (~on).sum() < 3:
+                    continue
+                m_on, m_off = float(np.median(v[on])), float(np.median(v[~on]))
+                if m_on >= BOND_ON and m_on - m_off >= BOND_GAP and (best is None or m_on - m_off > best[0]):
+                    best = (m_on - m_off, (head, s, direction, phase), m_on)
+    return None if best is None else best[1]
+
+
+def _grid(fit, sign, Wimg, Himg, bond=None) -> Grid:
+    H, i_range, j_range, refined, halfw, evidence, support, resid = fit
     gh = (float(np.median(halfw[0])), float(np.median(halfw[1])))
     # Re-base indices so the first line found is 0 in each direction.
     T = np.array([[1, 0, i_range[0]], [0, 1, j_range[0]], [0, 0, 1.0]])
     kept = {ax: [evidence[ax][k] for k in refined[ax]] for ax in (0, 1)}
+    if bond is not None:
+        head, s, direction, phase = bond
+        # A head-joint line's evidence is its share in the courses where it is a joint.
+        on = []
+        for k in refined[head]:
+            t0, shares = support[head][k]
+            mine = [v for t, v in enumerate(shares) if np.isfinite(v) and (k - direction * (t0 + t)) % s == phase]
+            on.append(float(np.median(mine)) if mine else 0.0)
+        kept[head] = [(e, *rest) for e, (_, *rest) in zip(on, kept[head])]
+        # Phase relative to the re-based indices.
+        base = (i_range[0], j_range[0])
+        bond = (head, s, direction, (phase - base[head] + direction * base[1 - head]) % s)
     return Grid(
         image_from_lattice=H @ T,
         i_range=(0, i_range[1] - i_range[0]),
         j_range=(0, j_range[1] - j_range[0]),
         grout_half=gh,
-        light_grout=bool(light),
+        light_grout=bool(sign > 0),
         residual_px=resid,
         image_size=(Wimg, Himg),
         line_evidence=tuple(e[0] for ax in (0, 1) for e in kept[ax]),
         line_contrast=tuple(e[1] for ax in (0, 1) for e in kept[ax]),
         line_scatter=tuple(e[2] for ax in (0, 1) for e in kept[ax]),
+        line_axis=tuple(ax for ax in (0, 1) for _ in kept[ax]),
+        bond=bond,
     )
 
 
