@@ -110,7 +110,7 @@ def _cmd_run(args) -> int:
     doc = build_report(entries, config.to_dict())
     write_json(run_dir / "report.json", doc)
     write_tiles_csv(run_dir / "tiles.csv", entries)
-    write_html(run_dir / "report.html", doc, stems)
+    write_html(run_dir / "report.html", doc, stems, self_contained=args.self_contained)
     s = doc["summary"]
     if args.json:
         print(json.dumps(doc, indent=1))
@@ -183,6 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--fail-on-crack", action="store_true", help="exit 1 when any tile is to be replaced")
     run.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--self-contained", action="store_true",
+                     help="embed the thumbnails in report.html (data: URIs), so it shows them on its own")
     run.set_defaults(func=_cmd_run)
 
     synth = sub.add_parser("synth", help="write seeded synthetic wall photos with ground truth")

@@ -3,11 +3,13 @@ report.html. Each takes results (or their dicts) and a folder; none of them prin
 
 from __future__ import annotations
 
+import base64
 import csv
 import html
 import json
 import os
 from pathlib import Path
+from urllib.parse import quote
 
 import cv2
 import numpy as np
@@ -112,12 +114,40 @@ def _fmt(x, nd=2):
     return f"{x:.{nd}f}"
 
 
-def write_html(path: Path, doc: dict, stems: dict[str, str]) -> None:
-    """report.html: summary, thumbnails and a per-tile table; every name is escaped."""
+def output_href(folder: str, stem: str, suffix: str) -> str:
+    """A relative URL to ``folder/<stem><suffix>``, percent-encoded.
+
+    A file name is not a URL: ``#`` would start a fragment, ``?`` a query and ``%`` an
+    escape, so every byte outside the unreserved set is encoded (UTF-8). The result is
+    still HTML-escaped where it is written into an attribute.
+    """
+    return f"{folder}/{quote(stem + suffix, safe='')}"
+
+
+def _data_uri(path: Path, mime: str) -> str | None:
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None
+    return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
+def write_html(path: Path, doc: dict, stems: dict[str, str], *, self_contained: bool = False) -> None:
+    """report.html: summary, thumbnails (linked to the annotated image and the crack mask)
+    and a per-tile table.
+
+    Every name is HTML-escaped in text and percent-encoded in links. With
+    ``self_contained`` the thumbnails are embedded as ``data:`` URIs read from
+    ``annotated/`` beside ``path``, so the page shows them when moved on its own (the
+    links to the full-size files still point beside it).
+    """
     s = doc["summary"]
     esc = html.escape
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>eyehand inspection</title>",
+        # The page has no scripts or external resources; an empty icon stops the browser
+        # asking for /favicon.ico (a 404 in the console when served).
+        "<link rel='icon' href='data:,'>",
         "<style>body{font-family:sans-serif;margin:1.5em}table{border-collapse:collapse;margin:.5em 0}"
         "td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px}th{background:#eee}"
         ".replace{color:#c00;font-weight:bold}.err{color:#c00}img{max-width:480px;border:1px solid #999}"
@@ -140,8 +170,16 @@ def write_html(path: Path, doc: dict, stems: dict[str, str]) -> None:
     for e in doc["images"]:
         stem = stems.get(e["path"])
         if e["status"] == "ok" and stem:
-            src = esc(f"annotated/{stem}.jpg", quote=True)
-            parts.append(f"<div class='card'><a href='{src}'><img src='{src}' alt='{esc(e['path'], quote=True)}'></a><br>{esc(e['path'])}</div>")
+            annotated = output_href("annotated", stem, ".jpg")
+            mask = output_href("masks", stem, ".png")
+            src = annotated
+            if self_contained:
+                src = _data_uri(Path(path).parent / "annotated" / f"{stem}.jpg", "image/jpeg") or annotated
+            parts.append(
+                f"<div class='card'><a href='{esc(annotated, quote=True)}'><img src='{esc(src, quote=True)}' "
+                f"alt='{esc(e['path'], quote=True)}'></a><br>{esc(e['path'])} · "
+                f"<a href='{esc(mask, quote=True)}'>crack mask</a></div>"
+            )
     parts.append("<h2>Tiles</h2>")
     for e in doc["images"]:
         if e["status"] != "ok":

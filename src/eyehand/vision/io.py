@@ -30,6 +30,9 @@ import math
 import os
 import re
 import stat
+import sys
+import tempfile
+import threading
 import warnings
 
 import cv2
@@ -191,13 +194,18 @@ def decode_image(
 
     buf = np.frombuffer(data, dtype=np.uint8)
     if fmt == "JPEG":
-        image = _cv2_decode(buf, _JPEG_FLAGS[(as_gray, reduce)] | cv2.IMREAD_IGNORE_ORIENTATION)
+        image, messages = _cv2_decode(buf, _JPEG_FLAGS[(as_gray, reduce)] | cv2.IMREAD_IGNORE_ORIENTATION)
         if image is None:
             raise ImageError(name, "corrupt JPEG data (decoder failed)")
     else:
         # IMREAD_UNCHANGED keeps 16-bit depth and alpha so we convert them as documented,
         # and it ignores EXIF orientation, which we apply ourselves for every format.
-        image = _cv2_decode(buf, cv2.IMREAD_UNCHANGED)
+        image, messages = _cv2_decode(buf, cv2.IMREAD_UNCHANGED)
+    damage = _damage(fmt, messages)
+    if damage:
+        # A half-decoded image must not be inspected as if whole.
+        raise ImageError(name, f"corrupt {fmt} (decoder: {damage})")
+    if fmt != "JPEG":
         if image is None:
             image = _decode_with_pillow(data, name, fmt)
         image = _to_uint8_bgr(image, name)
@@ -363,17 +371,84 @@ def _format_from_magic(data: bytes):
     return None
 
 
+_STDERR_FD = 2
+_capture_lock = threading.Lock()
+_scratch = {}  # pid -> fd of an anonymous file that receives the decoders' stderr
+
+
+def _scratch_fd() -> int:
+    # One per process: a process pool's spawned or forked children each open their own.
+    fd = _scratch.get(os.getpid())
+    if fd is None:
+        if hasattr(os, "memfd_create"):
+            fd = os.memfd_create("eyehand-decoder-stderr", getattr(os, "MFD_CLOEXEC", 0))
+        else:
+            handle = tempfile.TemporaryFile()
+            fd = os.dup(handle.fileno())
+            handle.close()
+        _scratch[os.getpid()] = fd
+    return fd
+
+
 def _cv2_decode(buf: np.ndarray, flags: int):
-    # OpenCV logs decoder failures to stderr; the caller turns them into an ImageError,
-    # so silence its logger for the call (libjpeg's own warnings bypass it).
+    """``cv2.imdecode`` with the decoders' own stderr captured.
+
+    Returns ``(image or None, messages)``. libjpeg and libpng report damaged data by
+    printing to the C stderr (file descriptor 2), bypassing OpenCV's logger, and still
+    return an image. File descriptor 2 is pointed at a scratch file for the call, so the
+    words come back to the caller, which decides, and the user's terminal stays clean.
+    The swap costs a handful of system calls against milliseconds of decoding.
+    """
     level = cv2.utils.logging.getLogLevel()
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # OpenCV's own failure logs
+    try:
+        with _capture_lock:  # fd 2 is process-wide: one decode at a time swaps it
+            try:
+                scratch = _scratch_fd()
+                saved = os.dup(_STDERR_FD)
+            except OSError:  # no stderr to swap (closed fd 2): decode as is
+                return _imdecode(buf, flags), []
+            sys.stderr.flush()  # Python's pending output goes where it was meant to
+            os.ftruncate(scratch, 0)
+            os.lseek(scratch, 0, os.SEEK_SET)
+            os.dup2(scratch, _STDERR_FD)
+            try:
+                image = _imdecode(buf, flags)
+            finally:
+                os.dup2(saved, _STDERR_FD)
+                os.close(saved)
+            size = os.lseek(scratch, 0, os.SEEK_CUR)
+            os.lseek(scratch, 0, os.SEEK_SET)
+            text = os.read(scratch, size).decode("utf-8", "replace") if size else ""
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+    return image, [line.strip() for line in text.splitlines() if line.strip()]
+
+
+def _imdecode(buf: np.ndarray, flags: int):
     try:
         return cv2.imdecode(buf, flags)
     except cv2.error:
         return None
-    finally:
-        cv2.utils.logging.setLogLevel(level)
+
+
+def _damage(fmt: str, messages: list[str]) -> str | None:
+    """The decoder's words when they say the pixels are damaged, else None.
+
+    libjpeg's warnings are about the compressed data (``Corrupt JPEG data: ...``,
+    ``Premature end of JPEG file``, ``Invalid SOS parameters ...``): the missing part is
+    filled in grey, so the image is damaged; only its ``Warning: ...`` lines (an unknown
+    JFIF revision, a thumbnail size) and an unknown Adobe transform code concern metadata.
+    libpng warns about ancillary chunks (colour profiles, text) too, which leave the
+    pixels whole; only its warnings about IDAT, the image data, mean damage.
+    """
+    if fmt == "JPEG":
+        bad = [m for m in messages if not m.startswith(("Warning:", "Unknown Adobe"))]
+    elif fmt == "PNG":
+        bad = [m for m in messages if "IDAT" in m]
+    else:
+        bad = []
+    return "; ".join(bad) if bad else None
 
 
 def _decode_with_pillow(data: bytes, name: str, fmt: str) -> np.ndarray:

@@ -151,7 +151,8 @@ class PacketReader:
     """Incremental decoder: feed bytes, get whole packets; skips garbage to the next header.
 
     A frame whose checksum fails is reported (``bad_frames``) and its first header byte
-    dropped, so a corrupt frame never swallows the good frame behind it.
+    dropped, so a corrupt frame never swallows the good frame behind it; a header whose
+    length runs past a complete, valid frame already received is skipped as noise.
     """
 
     def __init__(self) -> None:
@@ -189,7 +190,15 @@ class PacketReader:
                 self.skipped_bytes += 1
                 continue
             if len(self._buf) < length + 4:
-                return out
+                # Wait for the rest, unless a whole valid frame already follows: then this
+                # header was noise claiming a length, and waiting would hide that frame
+                # (the bus is quiet after a reply, so the missing bytes never come).
+                later = self._next_whole_frame()
+                if later is None:
+                    return out
+                self.skipped_bytes += later
+                del self._buf[:later]
+                continue
             frame = bytes(self._buf[: length + 4])
             try:
                 out.append(decode_packet(frame))
@@ -199,3 +208,17 @@ class PacketReader:
                 self.skipped_bytes += 1
                 continue
             del self._buf[: length + 4]
+
+    def _next_whole_frame(self) -> int | None:
+        """Offset (> 0) of the first header in the buffer that starts a complete frame
+        with a valid checksum, or None."""
+        at = self._buf.find(HEADER, 1)
+        while at >= 0:
+            if at + 4 <= len(self._buf):
+                length = self._buf[at + 3]
+                end = at + length + 4
+                if 2 <= length and end <= len(self._buf) and self._buf[at + 2] != 0xFF:
+                    if checksum(self._buf[at + 2 : end - 1]) == self._buf[end - 1]:
+                        return at
+            at = self._buf.find(HEADER, at + 1)
+        return None
