@@ -61,6 +61,7 @@ def run_target(strategy, check, examples: int, seed_value: int) -> dict:
         crash = None
     except Exception as exc:  # the report names it; the run goes on to the next target
         crash = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        crash = crash if len(crash) <= 1500 else crash[:1500] + " ..."  # a minimal example can still be long
     return {"examples": calls, "crashes": 0 if crash is None else 1, "crash": crash,
             "seconds": time.perf_counter() - t0}
 

@@ -6,6 +6,7 @@ import io
 import os
 import pickle
 import shutil
+import sys
 import struct
 import tempfile
 import zlib
@@ -368,3 +369,32 @@ def test_reduce_with_rotation_orients_reduced_image():
     rgb = np.ascontiguousarray(_texture(48, 64)[:, :, ::-1])
     out = decode_image(_with_orientation("JPEG", 6, rgb), reduce=2)
     assert out.shape == (32, 24, 3)
+
+
+def _scan_damaged_jpeg():
+    """A JPEG whose entropy-coded data stops a third of the way and is followed by a
+    proper end-of-image marker: the structural check passes, and libjpeg fills the rest
+    of the picture with grey."""
+    data = _jpeg_bytes(_texture(240, 320, seed=3))
+    sos = data.index(b"\xff\xda")
+    return data[: sos + (len(data) - sos) // 3] + b"\xff\xd9"
+
+
+def test_half_decoded_jpeg_is_corrupt_with_the_decoders_words(tmp_path, capfd):
+    data = _scan_damaged_jpeg()
+    # The peer decoder itself says it is damaged and still returns a full-size image,
+    # which is what used to be inspected as if whole.
+    _, raw = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR), capfd.readouterr()
+    assert "Corrupt JPEG data" in raw.err
+    for kwargs in ({}, {"as_gray": True, "reduce": 4}):
+        reason = _reason(_write(tmp_path, "damaged.jpg", data), **kwargs)
+        assert reason.startswith("corrupt JPEG (decoder: Corrupt JPEG data:"), reason
+    assert capfd.readouterr().err == ""  # libjpeg's own print is kept off the user's stderr
+
+
+def test_stderr_is_untouched_by_a_good_decode(tmp_path, capfd):
+    path = _write(tmp_path, "good.jpg", _jpeg_bytes(_texture()))
+    print("before", file=sys.stderr)
+    load_image(path)
+    print("after", file=sys.stderr)
+    assert capfd.readouterr().err == "before\nafter\n"  # our own stderr still goes through

@@ -390,39 +390,45 @@ def _scratch_fd() -> int:
     return fd
 
 
-def _cv2_decode(buf: np.ndarray, flags: int):
-    """``cv2.imdecode`` with the decoders' own stderr captured.
+def _captured_stderr(fn, *args):
+    """Call ``fn(*args)`` with the C-level stderr captured; return ``(result, lines)``.
 
-    Returns ``(image or None, messages)``. libjpeg and libpng report damaged data by
-    printing to the C stderr (file descriptor 2), bypassing OpenCV's logger, and still
-    return an image. File descriptor 2 is pointed at a scratch file for the call, so the
-    words come back to the caller, which decides, and the user's terminal stays clean.
-    The swap costs a handful of system calls against milliseconds of decoding.
+    libjpeg, libpng and libtiff report damaged data by printing to file descriptor 2,
+    bypassing OpenCV's logger and Python, and often still return an image. Descriptor 2
+    is pointed at a scratch file for the call, so their words come back to the caller,
+    which decides what they mean, and the user's terminal stays clean. The swap costs a
+    handful of system calls against milliseconds of decoding.
     """
+    with _capture_lock:  # fd 2 is process-wide: one decode at a time swaps it
+        try:
+            scratch = _scratch_fd()
+            saved = os.dup(_STDERR_FD)
+        except OSError:  # no stderr to swap (fd 2 closed): run as is
+            return fn(*args), []
+        sys.stderr.flush()  # Python's pending output goes where it was meant to
+        os.ftruncate(scratch, 0)
+        os.lseek(scratch, 0, os.SEEK_SET)
+        os.dup2(scratch, _STDERR_FD)
+        try:
+            result = fn(*args)
+        finally:
+            os.dup2(saved, _STDERR_FD)
+            os.close(saved)
+        size = os.lseek(scratch, 0, os.SEEK_CUR)
+        os.lseek(scratch, 0, os.SEEK_SET)
+        text = os.read(scratch, size).decode("utf-8", "replace") if size else ""
+    return result, [line.strip() for line in text.splitlines() if line.strip()]
+
+
+def _cv2_decode(buf: np.ndarray, flags: int):
+    """``cv2.imdecode`` with its own logger silenced and the decoders' stderr captured;
+    returns ``(image or None, decoder lines)``."""
     level = cv2.utils.logging.getLogLevel()
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # OpenCV's own failure logs
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     try:
-        with _capture_lock:  # fd 2 is process-wide: one decode at a time swaps it
-            try:
-                scratch = _scratch_fd()
-                saved = os.dup(_STDERR_FD)
-            except OSError:  # no stderr to swap (closed fd 2): decode as is
-                return _imdecode(buf, flags), []
-            sys.stderr.flush()  # Python's pending output goes where it was meant to
-            os.ftruncate(scratch, 0)
-            os.lseek(scratch, 0, os.SEEK_SET)
-            os.dup2(scratch, _STDERR_FD)
-            try:
-                image = _imdecode(buf, flags)
-            finally:
-                os.dup2(saved, _STDERR_FD)
-                os.close(saved)
-            size = os.lseek(scratch, 0, os.SEEK_CUR)
-            os.lseek(scratch, 0, os.SEEK_SET)
-            text = os.read(scratch, size).decode("utf-8", "replace") if size else ""
+        return _captured_stderr(_imdecode, buf, flags)
     finally:
         cv2.utils.logging.setLogLevel(level)
-    return image, [line.strip() for line in text.splitlines() if line.strip()]
 
 
 def _imdecode(buf: np.ndarray, flags: int):
@@ -440,28 +446,42 @@ def _damage(fmt: str, messages: list[str]) -> str | None:
     filled in grey, so the image is damaged; only its ``Warning: ...`` lines (an unknown
     JFIF revision, a thumbnail size) and an unknown Adobe transform code concern metadata.
     libpng warns about ancillary chunks (colour profiles, text) too, which leave the
-    pixels whole; only its warnings about IDAT, the image data, mean damage.
+    pixels whole; only its words about IDAT, the image data, mean damage. libtiff and
+    Pillow (other formats) say ``error``, ``truncated`` or ``corrupt`` when data is missing.
     """
     if fmt == "JPEG":
         bad = [m for m in messages if not m.startswith(("Warning:", "Unknown Adobe"))]
     elif fmt == "PNG":
         bad = [m for m in messages if "IDAT" in m]
     else:
-        bad = []
+        bad = [m for m in messages if re.search(r"error|truncat|corrupt", m, re.IGNORECASE)]
     return "; ".join(bad) if bad else None
 
 
 def _decode_with_pillow(data: bytes, name: str, fmt: str) -> np.ndarray:
-    """Fallback for formats OpenCV does not decode (e.g. GIF in some builds)."""
-    try:
-        with Image.open(_io.BytesIO(data)) as im:
-            im.load()
-            if im.mode in ("I;16", "I;16B", "I;16L", "I"):
-                return np.asarray(im).astype(np.uint16)
-            rgba = np.asarray(im.convert("RGBA"))
-    except Exception as err:  # Pillow raises many kinds for damaged data
-        raise ImageError(name, f"truncated or corrupt {fmt} data ({err})") from None
-    return cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA)
+    """Fallback for formats OpenCV does not decode (e.g. GIF, some TIFF compressions)."""
+
+    def decode():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")  # Pillow's warnings become words we judge
+            try:
+                with Image.open(_io.BytesIO(data)) as im:
+                    im.load()
+                    if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+                        image = np.asarray(im).astype(np.uint16)
+                    else:
+                        image = cv2.cvtColor(np.asarray(im.convert("RGBA")), cv2.COLOR_RGBA2BGRA)
+            except Exception as err:  # Pillow raises many kinds for damaged data
+                image = err
+        return image, [str(w.message) for w in caught]
+
+    (image, warned), printed = _captured_stderr(decode)
+    if isinstance(image, Exception):
+        raise ImageError(name, f"truncated or corrupt {fmt} data ({image})")
+    damage = _damage(fmt, warned + printed)
+    if damage:
+        raise ImageError(name, f"corrupt {fmt} (decoder: {damage})")
+    return image
 
 
 def _to_uint8_bgr(image: np.ndarray, name: str) -> np.ndarray:
