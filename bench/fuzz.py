@@ -26,8 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODULES = [
     "tests/vision/test_io_fuzz.py",
     "tests/robot/backends/test_protocol_fuzz.py",
-    # "tests/datasets/test_folder_fuzz.py",
-    # "tests/cli/test_argv_fuzz.py",
+    "tests/datasets/test_folder_fuzz.py",
+    "tests/cli/test_argv_fuzz.py",
 ]
 
 

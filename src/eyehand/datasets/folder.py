@@ -150,16 +150,20 @@ def _header_size(path: Path) -> tuple[int, int]:
 def _read_labels(path: Path, problems: list[DatasetProblem]) -> dict[str, str]:
     if not path.is_file():
         return {}
-    with path.open(newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        if reader.fieldnames is None or not {"stem", "class"} <= set(reader.fieldnames):
-            problems.append(
-                DatasetProblem(
-                    path.name, "bad_labels", "labels.csv needs columns 'stem' and 'class'"
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None or not {"stem", "class"} <= set(reader.fieldnames):
+                problems.append(
+                    DatasetProblem(
+                        path.name, "bad_labels", "labels.csv needs columns 'stem' and 'class'"
+                    )
                 )
-            )
-            return {}
-        return {row["stem"]: row["class"] for row in reader}
+                return {}
+            return {row["stem"]: row["class"] for row in reader}
+    except (UnicodeDecodeError, csv.Error) as exc:  # found by fuzzing: a non-UTF-8 file
+        problems.append(DatasetProblem(path.name, "bad_labels", f"labels.csv is not UTF-8 CSV: {exc}"))
+        return {}
 
 
 def load_folder_dataset(root: str | Path, *, split: str = "all") -> FolderDataset:
