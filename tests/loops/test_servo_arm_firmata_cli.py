@@ -1,19 +1,13 @@
 """`eyehand servo arm --backend firmata` against the real StandardFirmata in simavr."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from eyehand.cli.main import main
 from eyehand.robot.backends.calibration import default_path, load_calibration
-
-_spec = importlib.util.spec_from_file_location(
-    "eyehand_simavr_harness_cli", Path(__file__).parents[1] / "robot" / "backends" / "simavr" / "harness.py")
-harness = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(harness)
+from eyehand.testing import simavr as harness
 
 CAL = load_calibration("firmata", default_path("firmata"))
 

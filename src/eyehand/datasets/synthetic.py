@@ -46,6 +46,10 @@ class WallStyle:
     noise_sigma: tuple[float, float] = (1.0, 4.0)
     blur_sigma: tuple[float, float] = (0.0, 0.8)
     jpeg_quality: tuple[int, int] = (75, 95)
+    # Lighting: a linear brightness gradient across the photo and a radial fall-off, each
+    # the fraction of brightness lost at the far edge.
+    lighting_gradient: tuple[float, float] = (0.0, 0.25)
+    vignetting: tuple[float, float] = (0.0, 0.2)
     texels_per_px: float = 1.5
 
 
@@ -408,8 +412,8 @@ def generate_wall(seed: int, style: WallStyle | None = None, **overrides) -> Syn
     # Lighting gradient, blur, noise, JPEG.
     yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
     gdir = rng.uniform(0, 2 * np.pi)
-    grad = 1 + rng.uniform(0.0, 0.25) * ((xx - W / 2) * np.cos(gdir) + (yy - H / 2) * np.sin(gdir)) / max(W, H)
-    vign = 1 - rng.uniform(0.0, 0.2) * (((xx - W / 2) ** 2 + (yy - H / 2) ** 2) / ((W / 2) ** 2 + (H / 2) ** 2))
+    grad = 1 + rng.uniform(*style.lighting_gradient) * ((xx - W / 2) * np.cos(gdir) + (yy - H / 2) * np.sin(gdir)) / max(W, H)
+    vign = 1 - rng.uniform(*style.vignetting) * (((xx - W / 2) ** 2 + (yy - H / 2) ** 2) / ((W / 2) ** 2 + (H / 2) ** 2))
     image *= (grad * vign)[..., None]
     blur = rng.uniform(*style.blur_sigma)
     if blur > 0.05:

@@ -8,12 +8,10 @@ them in CI.
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import signal
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,11 +21,7 @@ from eyehand.robot import model
 from eyehand.robot.backends.base import BackendError
 from eyehand.robot.backends.calibration import default_path, load_calibration
 from eyehand.robot.backends.firmata import FirmataBackend
-
-_spec = importlib.util.spec_from_file_location(
-    "eyehand_simavr_harness", Path(__file__).parent / "simavr" / "harness.py")
-harness = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(harness)
+from eyehand.testing import simavr as harness
 
 N_COMMANDS = 100
 # The Servo library times pulses with Timer1 at 0.5 µs per tick; its compare ISR runs a few
