@@ -4,7 +4,10 @@ Every failure is an :class:`ImageError` naming the file and the reason: a missin
 directory, unreadable permissions, an empty file, data that is not an image, a truncated
 JPEG or PNG, or a header that claims more pixels than ``max_pixels`` (a decompression
 bomb). The checks read only the file's structure (markers and chunk headers), so the pixels
-are decoded exactly once, by OpenCV, and only after the file has passed them.
+are decoded exactly once, by OpenCV, and only after the file has passed them. Damage inside
+the data is reported by the decoders on the C stderr; that is captured during the decode
+(never shown to the user) and a warning that means missing pixels becomes an ImageError
+``corrupt <format> (decoder: <its words>)``.
 
 Conversions, applied in this order after decoding:
 
@@ -30,14 +33,13 @@ import math
 import os
 import re
 import stat
-import sys
-import tempfile
-import threading
 import warnings
 
 import cv2
 import numpy as np
 from PIL import Image, UnidentifiedImageError
+
+from eyehand.vision._stderr import captured_stderr as _captured_stderr
 
 __all__ = ["ImageError", "load_image", "decode_image", "REDUCE_FACTORS"]
 
@@ -369,55 +371,6 @@ def _format_from_magic(data: bytes):
         if data.startswith(magic):
             return fmt
     return None
-
-
-_STDERR_FD = 2
-_capture_lock = threading.Lock()
-_scratch = {}  # pid -> fd of an anonymous file that receives the decoders' stderr
-
-
-def _scratch_fd() -> int:
-    # One per process: a process pool's spawned or forked children each open their own.
-    fd = _scratch.get(os.getpid())
-    if fd is None:
-        if hasattr(os, "memfd_create"):
-            fd = os.memfd_create("eyehand-decoder-stderr", getattr(os, "MFD_CLOEXEC", 0))
-        else:
-            handle = tempfile.TemporaryFile()
-            fd = os.dup(handle.fileno())
-            handle.close()
-        _scratch[os.getpid()] = fd
-    return fd
-
-
-def _captured_stderr(fn, *args):
-    """Call ``fn(*args)`` with the C-level stderr captured; return ``(result, lines)``.
-
-    libjpeg, libpng and libtiff report damaged data by printing to file descriptor 2,
-    bypassing OpenCV's logger and Python, and often still return an image. Descriptor 2
-    is pointed at a scratch file for the call, so their words come back to the caller,
-    which decides what they mean, and the user's terminal stays clean. The swap costs a
-    handful of system calls against milliseconds of decoding.
-    """
-    with _capture_lock:  # fd 2 is process-wide: one decode at a time swaps it
-        try:
-            scratch = _scratch_fd()
-            saved = os.dup(_STDERR_FD)
-        except OSError:  # no stderr to swap (fd 2 closed): run as is
-            return fn(*args), []
-        sys.stderr.flush()  # Python's pending output goes where it was meant to
-        os.ftruncate(scratch, 0)
-        os.lseek(scratch, 0, os.SEEK_SET)
-        os.dup2(scratch, _STDERR_FD)
-        try:
-            result = fn(*args)
-        finally:
-            os.dup2(saved, _STDERR_FD)
-            os.close(saved)
-        size = os.lseek(scratch, 0, os.SEEK_CUR)
-        os.lseek(scratch, 0, os.SEEK_SET)
-        text = os.read(scratch, size).decode("utf-8", "replace") if size else ""
-    return result, [line.strip() for line in text.splitlines() if line.strip()]
 
 
 def _cv2_decode(buf: np.ndarray, flags: int):
