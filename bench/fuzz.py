@@ -31,6 +31,34 @@ MODULES = [
 ]
 
 
+# What the fuzzing found while it was being written, each fixed in the module that failed
+# and pinned by a regression test; the run above is after the fixes.
+FOUND_AND_FIXED = [
+    ("Feetech reader: resync after garbage",
+     "garbage `ff ff 00 07` before a valid reply: the reader waited for the frame that false "
+     "header claimed, so the reply behind it was never returned",
+     "`PacketReader` skips a header whose length runs past a complete frame with a valid "
+     "checksum already received (`robot/backends/feetech/protocol.py`)",
+     "`test_protocol_fuzz.py::test_feetech_false_long_header_does_not_hide_the_reply`"),
+    ("load_image: mutated JPEG/PNG/TIFF",
+     "a damaged LZW TIFF, which only Pillow's fallback decodes: `UserWarning: Truncated File "
+     "Read` and libtiff's `TIFFReadDirectory: IO error ...` printed on stderr",
+     "the fallback runs with Pillow's warnings recorded and fd 2 captured; errors make it "
+     "`corrupt TIFF (decoder: ...)` (`vision/io.py`)",
+     "`test_io.py::test_tiff_fallback_decoder_is_quiet`"),
+    ("load_image (issue 19)",
+     "libjpeg printed `Corrupt JPEG data: ...` on stderr, and a half-decoded JPEG was "
+     "returned as if whole",
+     "fd 2 captured around `cv2.imdecode`; libjpeg's data warnings and libpng's IDAT warnings "
+     "make an `ImageError` `corrupt JPEG (decoder: <its words>)` (`vision/io.py`, `vision/_stderr.py`)",
+     "`test_io.py::test_half_decoded_jpeg_is_corrupt_with_the_decoders_words`"),
+    ("dataset folder pairing",
+     "a `labels.csv` that is not UTF-8: `UnicodeDecodeError`",
+     "reported as a `bad_labels` problem (`datasets/folder.py`)",
+     "`test_folder_fuzz.py::test_labels_that_are_not_utf8_are_a_problem_not_a_crash`"),
+]
+
+
 def load_targets(only: str | None) -> dict:
     targets = {}
     for rel in MODULES:
@@ -86,6 +114,9 @@ def write_report(path: Path, rows: list[tuple[str, str, dict]], args) -> None:
     lines += ["", f"Total: {sum(r['examples'] for _, _, r in rows)} examples, {len(crashes)} crashes."]
     for name, text in crashes:
         lines += ["", f"## Crash: {name}", "", "```", text, "```"]
+    lines += ["", "## Found while writing the targets, and fixed", "",
+              "| target | found | fix | regression test |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in FOUND_AND_FIXED]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
 

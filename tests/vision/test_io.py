@@ -398,3 +398,25 @@ def test_stderr_is_untouched_by_a_good_decode(tmp_path, capfd):
     load_image(path)
     print("after", file=sys.stderr)
     assert capfd.readouterr().err == "before\nafter\n"  # our own stderr still goes through
+
+
+def _lzw_tiff_with_strip_past_eof():
+    """An LZW TIFF whose StripOffsets (tag 273) points past the end of the file: OpenCV
+    refuses it, and Pillow's libtiff prints ``TIFFFillStrip: Read error ...`` on fd 2."""
+    rgb = _texture(24, 32)
+    buf = io.BytesIO()
+    Image.fromarray(rgb).save(buf, "TIFF", compression="tiff_lzw")
+    data = bytearray(buf.getvalue())
+    ifd = struct.unpack_from("<I", data, 4)[0]
+    for k in range(struct.unpack_from("<H", data, ifd)[0]):
+        at = ifd + 2 + 12 * k
+        if struct.unpack_from("<H", data, at)[0] == 273:
+            struct.pack_into("<I", data, at + 8, len(data) + 1000)
+    return bytes(data)
+
+
+def test_tiff_fallback_decoder_is_quiet(tmp_path, capfd):
+    # Found by fuzzing (reports/fuzz.md): libtiff under Pillow's fallback printed on stderr.
+    reason = _reason(_write(tmp_path, "strip.tif", _lzw_tiff_with_strip_past_eof()))
+    assert "corrupt TIFF" in reason
+    assert capfd.readouterr().err == ""
