@@ -22,6 +22,9 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
 # Every character the issue names: URL-special (# ? % &), HTML-special (< > " ' &) and spaces.
 NAMES = ["wall #1?.jpg", "50% & more.jpg", "<b> \"quoted\" 'single' >.jpg", "plain.jpg"]
 
+# Starting Chromium and one inspection of four photos: several seconds together.
+pytestmark = pytest.mark.slow
+
 sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install playwright)")
 if not CHROMIUM.exists():
     pytest.skip(f"{CHROMIUM} not found (bash .ci/setup-browser.sh installs Debian's chromium)",

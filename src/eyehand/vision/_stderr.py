@@ -46,7 +46,8 @@ def captured_stderr(fn, *args):
             saved = os.dup(_STDERR_FD)
         except OSError:  # no stderr to swap (fd 2 closed): run as is
             return fn(*args), []
-        sys.stderr.flush()  # Python's pending output goes where it was meant to
+        if sys.stderr is not None:
+            sys.stderr.flush()  # Python's pending output goes where it was meant to
         os.ftruncate(scratch, 0)
         os.lseek(scratch, 0, os.SEEK_SET)
         os.dup2(scratch, _STDERR_FD)
