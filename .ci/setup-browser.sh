@@ -20,9 +20,21 @@ else
   exit 0
 fi
 export DEBIAN_FRONTEND=noninteractive
-# --no-upgrade: chromium and what it lacks are installed; a package already on the system
-# (libc and friends) is never replaced by a newer version.
-if ! { $SUDO apt-get update && $SUDO apt-get install -y --no-install-recommends --no-upgrade chromium; }; then
+install="apt-get install -y --no-install-recommends --no-upgrade chromium"
+if ! $SUDO apt-get update; then
+  echo "setup-browser: apt-get update failed; skipping (the browser test will skip)"
+  exit 0
+fi
+# --no-upgrade only guards the packages named; a dependency could still pull a newer
+# version of something installed (libc). Simulate first: apt marks an upgrade by the
+# installed version in brackets ("Inst libc6 [2.36-9] (2.36-10 ...)").
+upgrades=$($SUDO $install -s | grep '^Inst [^ ]* \[' || true)
+if [ -n "$upgrades" ]; then
+  echo "setup-browser: installing chromium would upgrade system packages; skipping:"
+  echo "$upgrades"
+  exit 0
+fi
+if ! $SUDO $install; then
   echo "setup-browser: installing chromium failed; skipping (the browser test will skip)"
 fi
 exit 0
