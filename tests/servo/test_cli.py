@@ -25,6 +25,23 @@ def test_json_report(capsys, tmp_path):
     assert all((tmp_path / n).stat().st_size > 1000 for n in ("features.png", "error.png", "camera_path.png"))
 
 
+TUTORIAL = ["--start", "0.15,-0.1,1,10,-10,50", "--goal", "0,0,0.75,0,0,0", "--target", "square:0.2",
+            "--dt", "0.04", "--tol", "1e-4"]
+
+
+def test_visp_tutorial_with_adaptive_gain_and_saturation(capsys):
+    # ViSP 3.5.0 takes 91 iterations (tests/servo/data/visp_tutorial.json, recorded by
+    # bench/servo_visp_record.py), and 374 under 0.02 m/s and 0.1 rad/s per axis.
+    rc, out, _ = run(capsys, *TUTORIAL, "--adaptive", "4,0.4,30", "--json")
+    assert rc == 0 and json.loads(out)["iterations"] == 91
+    rc, out, _ = run(capsys, *TUTORIAL, "--adaptive", "4,0.4,30", "--v-max", "0.02",
+                     "--w-max", str(np.degrees(0.1)), "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["iterations"] == 374
+    v = np.array([s["velocity"] for s in d["trajectory"]])
+    assert np.abs(v[:, :3]).max() <= 0.02 + 1e-15 and np.abs(v[:, 3:]).max() <= 0.1 + 1e-15
+
+
 def test_warns_about_180_degrees(capsys):
     rc, out, err = run(capsys, "--start", "0,0,0.3,0,0,180", "--interaction", "mean")
     assert rc == 1 and "warning" in err and "optical axis" in err and "stalled" in out
@@ -36,6 +53,8 @@ def test_warns_about_180_degrees(capsys):
     (["--adaptive", "1,x,3"], "--adaptive"),
     (["--gain", "-1"], "--gain"),
     (["--law", "vvs"], "--law"),
+    (["--v-max", "0"], "--v-max"),
+    (["--w-max", "fast"], "--w-max"),
 ])
 def test_bad_input_is_a_usage_error(capsys, argv, message):
     with pytest.raises(SystemExit) as exc:

@@ -24,7 +24,7 @@ def test_adaptive_gain_values_and_slope():
     assert g.value(1e6) == pytest.approx(0.4)
     h = 1e-7
     assert (g.value(h) - g.value(0.0)) / h == pytest.approx(-30.0, rel=1e-5)
-    # ViSP evaluates λ on the infinity norm of the error
+    # a vector is read by its infinity norm (vpAdaptiveGain::operator()(const vpColVector &))
     assert g(np.array([0.1, -0.3])) == pytest.approx(g.value(0.3))
     with pytest.raises(ValueError):
         AdaptiveGain(-1.0, 0.4, 1.0)
@@ -33,8 +33,9 @@ def test_adaptive_gain_values_and_slope():
 def test_saturation_scales_the_whole_twist():
     v = np.array([0.3, 0.4, 0.0, 0.0, 0.0, 2.0])
     out = saturate_twist(v, max_linear=0.25, max_angular=1.5)
-    # linear norm 0.5 -> 0.25 needs k = 0.5, angular 2 -> 1.5 needs 0.75: the smaller wins
-    np.testing.assert_allclose(out, 0.5 * v)
+    # per axis: vy 0.4 -> 0.25 needs k = 0.625, vx 0.3 needs 0.833, wz 2 -> 1.5 needs 0.75:
+    # the smallest wins and scales all six
+    np.testing.assert_allclose(out, 0.625 * v)
     np.testing.assert_allclose(saturate_twist(v, 10.0, 10.0), v)
 
 

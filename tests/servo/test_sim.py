@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from eyehand.servo.laws import AdaptiveGain
-from eyehand.servo.se3 import inv_pose, matrix_from_theta_u, pose_from_translation_theta_u
+from eyehand.servo.se3 import inv_pose, matrix_from_theta_u, pose_from_translation_theta_u, theta_u_from_matrix
 from eyehand.servo.sim import ServoConfig, run_servo
 
 GOAL = pose_from_translation_theta_u([0.0, 0.0, 0.3], [0.0, 0.0, 0.0])
@@ -99,6 +99,44 @@ def test_rendered_image_in_the_loop_converges(law):
     np.testing.assert_allclose(r.first_velocity, exact.first_velocity, atol=2e-3)
 
 
+def rotation_to_goal_deg(result, cd_T_o):
+    c_T_o = np.array(result.c_T_o_final)
+    return float(np.degrees(np.linalg.norm(theta_u_from_matrix(c_T_o[:3, :3] @ cd_T_o[:3, :3].T))))
+
+
+TUTORIAL_GOAL = pose_from_translation_theta_u([0.0, 0.0, 0.75], [0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("roll, law", [(50, "ibvs"), (50, "pbvs"), (120, "ibvs"), (120, "pbvs"), (170, "pbvs")])
+def test_rendered_loop_keeps_corner_identity_under_any_roll(roll, law):
+    # ViSP's tutorial start (0.15, −0.1, 1 m; θu 10°, −10°, roll) with the roll varied. A
+    # square is symmetric under quarter turns: ordered by image position alone, the
+    # corners come out a quarter-turn off and the loop "converges" 90° (or 180°) from the
+    # taught pose. The mark by one corner fixes the labels in the first frame.
+    start = pose_from_translation_theta_u([0.15, -0.1, 1.0], np.radians([10.0, -10.0, roll]))
+    config = ServoConfig(law=law, image="rendered", side=0.2, gain=3.0, dt=0.04, max_iter=400, record=False)
+    r = run_servo(start, TUTORIAL_GOAL, config)
+    assert r.converged, r.stop_reason
+    # tol 1e-6 on ‖s − s*‖² leaves ~0.1° and ~2 mm (sub-pixel corner noise through solvePnP)
+    assert rotation_to_goal_deg(r, TUTORIAL_GOAL) < 0.5
+    np.testing.assert_allclose(np.array(r.c_T_o_final)[:3, 3], TUTORIAL_GOAL[:3, 3], atol=5e-3)
+    exact = run_servo(start, TUTORIAL_GOAL, ServoConfig(law=law, image="exact", side=0.2, gain=3.0, dt=0.04,
+                                                        max_iter=1, record=False))
+    # the first twist is the exact-image one (ω_z of the right sign and size), up to the
+    # detector's sub-pixel error, which IBVS far from the goal amplifies to ~1 % (a wrong
+    # labelling changes the twist by 100 %)
+    v_exact = np.asarray(exact.first_velocity)
+    np.testing.assert_allclose(r.first_velocity, v_exact, rtol=0, atol=0.02 * np.abs(v_exact).max())
+
+
+def test_ibvs_at_170_degrees_of_roll_retreats_in_both_image_modes():
+    # Chaumette's counter-example, not a labelling fault: the exact-image loop retreats too.
+    start = pose_from_translation_theta_u([0.15, -0.1, 1.0], np.radians([10.0, -10.0, 170.0]))
+    for image in ("exact", "rendered"):
+        r = run_servo(start, TUTORIAL_GOAL, ServoConfig(image=image, side=0.2, gain=1.0, dt=0.04, record=False))
+        assert not r.converged and "retreating" in r.stop_reason and r.warnings
+
+
 def test_visibility_stop_has_a_reason():
     start = pose_from_translation_theta_u([0.03, 0.0, 0.4], [0, 0, 0])
     r = run_servo(start, GOAL, ServoConfig(margin=200.0))
@@ -113,8 +151,9 @@ def test_adaptive_gain_and_saturation():
     sat = run_servo(start, GOAL, ServoConfig(gain=4.0, max_linear=0.05, max_angular=0.2, max_iter=3000))
     v = np.array([s.velocity for s in sat.trajectory])
     assert sat.converged
-    assert np.linalg.norm(v[:, :3], axis=1).max() <= 0.05 + 1e-12
-    assert np.linalg.norm(v[:, 3:], axis=1).max() <= 0.2 + 1e-12
+    # each axis within its bound (ViSP's per-axis saturation), and the bound is reached
+    assert np.abs(v[:, :3]).max() == pytest.approx(0.05, abs=1e-12)
+    assert np.abs(v[:, 3:]).max() <= 0.2 + 1e-12
 
 
 def test_bad_config_and_goal():

@@ -85,7 +85,13 @@ def register(subparsers) -> None:
                      help="the tile: square:SIDE, SIDE in metres (default square:0.1)")
     sim.add_argument("--gain", type=_positive(float), default=1.0, help="λ in 1/s (default 1)")
     sim.add_argument("--adaptive", type=_adaptive, default=None, metavar="L0,LINF,SLOPE",
-                     help="adaptive gain λ(‖e‖∞) as ViSP's vpAdaptiveGain; overrides --gain")
+                     help="adaptive gain λ(x) = (L0 − LINF) exp(−SLOPE x / (L0 − LINF)) + LINF, evaluated on "
+                     "x = ‖L⁺e‖∞ as ViSP's vpAdaptiveGain in vpServo; overrides --gain")
+    sim.add_argument("--v-max", type=_positive(float), default=None, metavar="M/S",
+                     help="bound on each of |vx|, |vy|, |vz|; an excess scales the whole twist "
+                     "(ViSP's vpRobot::saturateVelocities; default none)")
+    sim.add_argument("--w-max", type=_positive(float), default=None, metavar="DEG/S",
+                     help="bound on each of |wx|, |wy|, |wz| in degrees/s, scaled as --v-max (default none)")
     sim.add_argument("--dt", type=_positive(float), default=0.05, help="control period in s (default 0.05)")
     sim.add_argument("--tol", type=_positive(float), default=1e-6,
                      help="stop when ‖s − s*‖² (IBVS) or ‖(t, θu)‖² (PBVS) is below (default 1e-6)")
@@ -131,7 +137,8 @@ def _run_sim(args) -> int:
         config = ServoConfig(
             law=args.law, interaction=args.interaction, pbvs_law=args.pbvs_law, side=args.target,
             gain=args.gain, adaptive=args.adaptive, dt=args.dt, tol=args.tol, max_iter=args.max_iter,
-            image=args.image,
+            image=args.image, max_linear=args.v_max,
+            max_angular=None if args.w_max is None else math.radians(args.w_max),
         )
         result = run_servo(args.start, args.goal, config)
     except ValueError as exc:

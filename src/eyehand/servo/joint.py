@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from eyehand.servo.laws import gain_value, pinv_apply
+from eyehand.servo.laws import apply_gain, gain_value, pinv_apply
 from eyehand.servo.se3 import twist_transform
 
 
@@ -89,8 +89,10 @@ def one_stage_joint_velocity(J_s, e, gain, q=None, q_limits=None, dt=None, dq_ma
     q, q_limits, dt, dq_max : see :func:`clamp_joint_velocity`
     """
     e = np.asarray(e, dtype=float)
-    e_dot = -gain_value(gain, e) * e
-    dq = pinv_apply(J_s, e_dot)
+    dq = pinv_apply(J_s, e)
+    # ViSP evaluates an adaptive λ on ‖J_s⁺ e‖∞, the joint velocity before the gain.
+    lam = gain_value(gain, dq)
+    e_dot, dq = -lam * e, -lam * dq
     if q_limits is None:
         return _scale(dq, dq_max)
     return clamp_joint_velocity(J_s, e_dot, q, dq, q_limits, dt, dq_max)
@@ -100,7 +102,7 @@ def two_stage_joint_velocity(L_hat, c_T_e, e_J, e, gain, dq_max=None) -> np.ndar
     """The route the one-stage law replaces: ``v_c = −λ L̂⁺ e``, then
     ``q̇ = (c_V_e e_J)⁺ v_c`` (eye-in-hand)."""
     e = np.asarray(e, dtype=float)
-    v_c = -gain_value(gain, e) * pinv_apply(L_hat, e)
+    v_c = apply_gain(gain, pinv_apply(L_hat, e))
     dq = pinv_apply(twist_transform(c_T_e) @ np.asarray(e_J), v_c)
     return _scale(dq, dq_max)
 

@@ -7,7 +7,9 @@ References
 ----------
 F. Chaumette, S. Hutchinson, "Visual servo control, Part I: Basic approaches",
 IEEE Robotics & Automation Magazine 13(4), 2006. doi:10.1109/MRA.2006.250573
-ViSP ``vpAdaptiveGain``: λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞.
+ViSP 3.x, ``modules/vs/src/vpAdaptiveGain.cpp`` (λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞),
+``modules/vs/src/vpServo.cpp`` (``vpServo::computeControlLaw``: ``e1 = J1p * error;
+e = -lambda(e1) * e1;``) and ``modules/robot/src/vpRobot.cpp`` (``vpRobot::saturateVelocities``).
 """
 
 from __future__ import annotations
@@ -62,8 +64,10 @@ def pinv_apply(J, e) -> np.ndarray:
 class AdaptiveGain:
     """A gain that is high near convergence and low far from it (ViSP's ``vpAdaptiveGain``).
 
-    ``λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞`` with ``x`` the infinity norm of the
-    task error, as ViSP evaluates it.
+    ``λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞``. ViSP's ``vpServo::computeControlLaw``
+    evaluates it on ``x = ‖e1‖∞`` with ``e1 = L̂⁺ e``, the velocity *before* the gain
+    (``e1 = J1p * error; e = -lambda(e1) * e1;``), not on the task error itself: every law
+    here passes that unit-gain velocity to :func:`apply_gain`.
 
     Parameters
     ----------
@@ -88,46 +92,67 @@ class AdaptiveGain:
             raise ValueError(f"adaptive gain: slope at zero must be >= 0, got {self.slope_at_zero}")
 
     def value(self, x: float) -> float:
+        """λ(x) for a scalar ``x >= 0`` (``vpAdaptiveGain::value``)."""
         a = self.gain_at_zero - self.gain_at_infinity
+        # vpAdaptiveGain::initStandard sets the exponent's coefficient to 0 when λ0 = λ∞.
         if abs(a) <= np.finfo(float).eps:
             return self.gain_at_infinity
         return a * math.exp(-self.slope_at_zero / a * x) + self.gain_at_infinity
 
-    def __call__(self, e) -> float:
-        return self.value(float(np.max(np.abs(e))) if np.size(e) else 0.0)
+    def __call__(self, v) -> float:
+        """λ(‖v‖∞) for a vector ``v`` (``vpAdaptiveGain::operator()(const vpColVector &)``)."""
+        return self.value(float(np.max(np.abs(v))) if np.size(v) else 0.0)
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
-def gain_value(gain, e) -> float:
-    """λ for the error ``e``: ``gain`` itself if a number, ``gain(e)`` if adaptive."""
-    return float(gain(e)) if callable(gain) else float(gain)
+def gain_value(gain, v) -> float:
+    """λ for the unit-gain velocity ``v``: ``gain`` itself if a number, ``gain(v)`` if adaptive."""
+    return float(gain(v)) if callable(gain) else float(gain)
+
+
+def apply_gain(gain, v) -> np.ndarray:
+    """``−λ(v) v`` for the unit-gain velocity ``v = L̂⁺ e`` (ViSP: ``e = -lambda(e1) * e1``)."""
+    v = np.asarray(v, dtype=float)
+    return -gain_value(gain, v) * v
+
+
+def saturate_velocities(v, v_max) -> np.ndarray:
+    """Scale the whole vector ``v`` by the largest per-axis excess ``|v_i| / v_max_i``.
+
+    ViSP's ``vpRobot::saturateVelocities``: ``scale = min over axes with |v_i| > |v_max_i|
+    of |v_max_i| / |v_i|``, then ``v * scale``. One factor for all axes keeps the direction
+    of motion (the task error still decays along the same path, only more slowly);
+    clipping axes one by one would bend the path. ``v_max`` broadcasts against ``v``;
+    ``inf`` leaves an axis free.
+    """
+    v = np.asarray(v, dtype=float)
+    limit = np.abs(np.broadcast_to(np.asarray(v_max, dtype=float), v.shape))
+    a = np.abs(v)
+    over = a > limit
+    if not over.any():
+        return v.copy()
+    return v * float(np.min(limit[over] / a[over]))
 
 
 def saturate_twist(v, max_linear: float | None = None, max_angular: float | None = None) -> np.ndarray:
-    """Scale the whole twist so that ``|v[:3]| <= max_linear`` and ``|v[3:]| <= max_angular``.
+    """Saturate a twist ``[vx, vy, vz, wx, wy, wz]`` as ViSP's simulated robots do.
 
-    Scaling all six components by one factor keeps the direction of motion, so the
-    task error still decays along the same path, only more slowly; clipping components
-    one by one would bend the path.
+    ``max_linear`` (m/s) bounds each of ``|vx|, |vy|, |vz|`` and ``max_angular`` (rad/s)
+    each of ``|wx|, |wy|, |wz|`` (``vpSimulatorCamera::setVelocity`` fills ``v_max`` with
+    ``getMaxTranslationVelocity()`` and ``getMaxRotationVelocity()``); the whole twist is
+    then scaled by :func:`saturate_velocities`. ``None`` leaves that part free.
     """
-    v = np.asarray(v, dtype=float)
-    k = 1.0
-    if max_linear is not None:
-        n = math.sqrt(float(v[:3] @ v[:3]))
-        if n > max_linear:
-            k = min(k, max_linear / n)
-    if max_angular is not None:
-        n = math.sqrt(float(v[3:] @ v[3:]))
-        if n > max_angular:
-            k = min(k, max_angular / n)
-    return v * k if k < 1.0 else v.copy()
+    lin = math.inf if max_linear is None else float(max_linear)
+    ang = math.inf if max_angular is None else float(max_angular)
+    return saturate_velocities(v, [lin, lin, lin, ang, ang, ang])
 
 
 def ibvs_velocity(L_hat, e, gain) -> np.ndarray:
-    """IBVS camera twist ``v_c = −λ L̂⁺ e`` with ``e = s − s*``."""
-    return -gain_value(gain, e) * pinv_apply(L_hat, e)
+    """IBVS camera twist ``v_c = −λ L̂⁺ e`` with ``e = s − s*``; an adaptive λ is evaluated
+    on ``‖L̂⁺ e‖∞`` as in ViSP."""
+    return apply_gain(gain, pinv_apply(L_hat, e))
 
 
 def _pbvs_parts(c_T_o, cd_T_o):
@@ -178,5 +203,5 @@ def pbvs_velocity(c_T_o, cd_T_o, gain, law: str = "cd_T_c") -> tuple[np.ndarray,
         v = np.cross(to, tu) - e[:3]
     else:
         raise ValueError(f"PBVS law must be one of {PBVS_LAWS}, got {law!r}")
-    lam = gain_value(gain, e)
-    return np.concatenate([v, tu]) * -lam, e
+    # The closed form is L⁺e for the 6-D pose feature; an adaptive λ is evaluated on it.
+    return apply_gain(gain, np.concatenate([v, tu])), e

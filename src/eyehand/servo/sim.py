@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+import cv2
 import numpy as np
 
 from eyehand.servo.features import INTERACTIONS, estimate_interaction, point_features
@@ -37,6 +38,11 @@ IMAGES = ("exact", "rendered")
 TEXTURE_PIXELS = 256
 TILE_GRAY, BACKGROUND_GRAY = 220, 40
 RENDER_SUPERSAMPLE = 2
+# A square looks the same after a quarter turn, so one corner carries a mark: a dark disc
+# whose centre lies MARK_INSET of the side from the top-left corner (tile frame (−h, −h))
+# along both edges. A disc is never taken for a quad by the corner detector (its polygon
+# approximation has ≥ 6 vertices) and stays clear of the ±3 px edge profiles.
+MARK_INSET, MARK_RADIUS, MARK_GRAY = 0.22, 0.07, BACKGROUND_GRAY
 
 
 def default_camera() -> PinholeCamera:
@@ -50,7 +56,10 @@ class ServoConfig:
 
     ``tol`` is on the squared feature error ``‖s − s*‖²`` (normalised coordinates) for
     IBVS and on ``‖(t, θu)‖²`` (m², rad²) for PBVS. ``gain`` is λ in 1/s, used unless
-    ``adaptive`` is set. ``retreat_factor``: stop when the mean depth exceeds this many
+    ``adaptive`` is set (evaluated on ``‖L̂⁺e‖∞`` as ViSP does). ``max_linear`` (m/s) and
+    ``max_angular`` (rad/s) bound each axis of the twist, which is then scaled as a whole
+    by the largest excess, as ViSP's ``vpRobot::saturateVelocities`` (ViSP's
+    ``vpSimulatorCamera`` uses 1 m/s and 90°/s). ``retreat_factor``: stop when the mean depth exceeds this many
     times the larger of the start and goal depths (IBVS escaping to infinity).
     ``pose_refine``: Gauss–Newton steps after solvePnP (see
     :func:`eyehand.servo.pose.tile_pose_from_corners`).
@@ -84,6 +93,8 @@ class ServoConfig:
             (self.dt > 0, f"dt must be positive, got {self.dt}"),
             (self.tol > 0, f"tol must be positive, got {self.tol}"),
             (self.max_iter >= 0, f"max_iter must be >= 0, got {self.max_iter}"),
+            (self.max_linear is None or self.max_linear > 0, f"max_linear must be > 0, got {self.max_linear}"),
+            (self.max_angular is None or self.max_angular > 0, f"max_angular must be > 0, got {self.max_angular}"),
         ]
         for ok, msg in checks:
             if not ok:
@@ -118,7 +129,8 @@ class ServoStep:
 class ServoResult:
     """Outcome of a servo run. ``iterations`` counts the twists applied; ``final_error``
     is the squared task error at the last measurement; ``first_velocity`` is the first
-    camera twist ``[vx, vy, vz, wx, wy, wz]`` (m/s, rad/s, camera frame)."""
+    camera twist ``[vx, vy, vz, wx, wy, wz]`` (m/s, rad/s, camera frame); ``c_T_o_final`` is
+    the true pose of the tile in the camera frame at the last measurement."""
 
     converged: bool
     iterations: int
@@ -130,6 +142,7 @@ class ServoResult:
     c_T_o_start: tuple
     cd_T_o: tuple
     uv_star: tuple
+    c_T_o_final: tuple = ()
     trajectory: tuple = field(repr=False, default=())
 
     def to_dict(self) -> dict:
@@ -145,6 +158,7 @@ class ServoResult:
             "c_T_o_start": [list(r) for r in self.c_T_o_start],
             "cd_T_o": [list(r) for r in self.cd_T_o],
             "uv_star": [list(p) for p in self.uv_star],
+            "c_T_o_final": [list(r) for r in self.c_T_o_final],
             "trajectory": [s.to_dict() for s in self.trajectory],
         }
 
@@ -168,15 +182,42 @@ def optical_axis_rotation_warning(c_T_o, cd_T_o) -> str:
 
 
 def tile_texture(side: float = 0.1):
-    """Texture, metres per texture pixel and ``o_T_w`` of the rendered square tile."""
+    """Texture, metres per texture pixel and ``o_T_w`` of the rendered square tile.
+
+    The texture is uniform apart from the mark by the top-left corner (``MARK_INSET``).
+    """
     n = TEXTURE_PIXELS
     texture = np.full((n, n), TILE_GRAY, dtype=np.uint8)
+    centre = MARK_INSET * n - 0.5
+    yy, xx = np.mgrid[0:n, 0:n]
+    texture[(xx - centre) ** 2 + (yy - centre) ** 2 <= (MARK_RADIUS * n) ** 2] = MARK_GRAY
     mpp = side / n
     # Texture pixel (u, v) lies at wall point (u, v) * mpp; its square spans ±0.5 px, so
     # the tile centre is at (n − 1)/2 px.
     o_T_w = np.eye(4)
     o_T_w[:2, 3] = -0.5 * (n - 1) * mpp
     return texture, mpp, o_T_w
+
+
+def mark_first(image, uv) -> np.ndarray:
+    """Roll the corners ``uv`` (4, 2), in order around the tile, so the marked one comes first.
+
+    The homography from the unit square to the corners puts the mark's expected place
+    next to each corner in turn; the darkest of the four places is the mark. The mark
+    is looked for once per run: afterwards each frame's corners are matched to the
+    last frame's, which holds for any roll as long as a frame turns the view by less
+    than 45°.
+    """
+    unit = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], dtype=np.float32)
+    H = cv2.getPerspectiveTransform(unit, np.asarray(uv, dtype=np.float32))
+    a = MARK_INSET
+    spots = np.array([[[a, a], [1 - a, a], [1 - a, 1 - a], [a, 1 - a]]], dtype=np.float32)
+    px = cv2.perspectiveTransform(spots, H)[0]
+    gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    h, w = gray.shape
+    cols = np.clip(np.rint(px[:, 0]).astype(int), 0, w - 1)
+    rows = np.clip(np.rint(px[:, 1]).astype(int), 0, h - 1)
+    return np.roll(np.asarray(uv, dtype=float), -int(np.argmin(gray[rows, cols])), axis=0)
 
 
 class _Eye:
@@ -203,9 +244,11 @@ class _Eye:
         uv = detect_quad_corners(image, polarity="bright", near=None if self.prev is None else self.prev.mean(0))
         if uv is None:
             return None, None, "tile not detected in the rendered image (left the view or too small)"
-        if self.prev is not None:
-            # A square looks the same after a quarter turn: keep each corner's identity by
-            # the cyclic order closest to the last frame.
+        if self.prev is None:
+            uv = mark_first(image, uv)
+        else:
+            # The detector orders corners by image position; keep each corner's identity
+            # by the cyclic order closest to the last frame.
             shifts = [np.roll(uv, k, axis=0) for k in range(4)]
             uv = min(shifts, key=lambda u: float(np.sum((u - self.prev) ** 2)))
         self.prev = uv
@@ -321,5 +364,6 @@ def run_servo(c_T_o_start, cd_T_o, config: ServoConfig = ServoConfig(), camera: 
         c_T_o_start=tuple(map(tuple, np.asarray(c_T_o_start, dtype=float).tolist())),
         cd_T_o=tuple(map(tuple, cd_T_o.tolist())),
         uv_star=tuple(map(tuple, uv_star.tolist())),
+        c_T_o_final=tuple(map(tuple, c_T_o.tolist())),
         trajectory=tuple(trajectory),
     )
