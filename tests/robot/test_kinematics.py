@@ -179,3 +179,44 @@ def test_on_the_base_axis_the_approach_fixes_the_arm_plane():
     # the point-only entry assumes azimuth 0 there and cannot see the tilt's direction
     assert not np.any(np.all(np.abs(ik_analytic.solve(*ik_analytic.task_from_pose(pose)).solutions
                                     - q) < 1e-6, axis=1))
+
+
+def _tipped_out_of_plane(pose, angle):
+    """``pose`` turned by ``angle`` about the in-plane axis normal to its approach axis, so
+    that the approach axis leaves the arm's plane by exactly ``angle``."""
+    p, a = pose[:3, 3], pose[:3, 2]
+    r_hat = np.array([p[0], p[1], 0.0]) / np.hypot(p[0], p[1])
+    n = np.cross([0.0, 0.0, 1.0], r_hat)          # normal of the arm's plane
+    b = np.cross(n, a)                            # in the plane, normal to a
+    b /= np.linalg.norm(b)
+    K = np.array([[0, -b[2], b[1]], [b[2], 0, -b[0]], [-b[1], b[0], 0]])
+    turn = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K   # Rodrigues
+    out = pose.copy()
+    out[:3, :3] = turn @ pose[:3, :3]
+    return out
+
+
+def test_solve_pose_refuses_orientations_out_of_the_arms_plane():
+    # 1000 poses the arm takes exactly (random joints), then tipped 0.2 rad out of the
+    # plane: the approach axis is then 0.2 rad from every in-plane axis, so no 5-DOF
+    # solution exists and the orientation error left is at least 0.2 rad.
+    rng = np.random.default_rng(17)
+    lo, hi = model.JOINT_LIMITS[:, 0], model.JOINT_LIMITS[:, 1]
+    n_ok = n_tipped_ok = 0
+    for _ in range(1000):
+        pose = dh.dh_tool_pose(rng.uniform(lo, hi))
+        if np.hypot(*pose[:2, 3]) < 1e-3:
+            continue                              # on the axis the plane is not fixed by p
+        exact = ik_analytic.solve_pose(pose)
+        assert exact.ok and exact.orientation_error < 1e-12
+        n_ok += 1
+        tipped = ik_analytic.solve_pose(_tipped_out_of_plane(pose, 0.2))
+        n_tipped_ok += tipped.ok
+        assert tipped.orientation_error >= 0.2 - 1e-9
+        assert "orientation out of reach" in tipped.reason
+    assert n_ok > 990 and n_tipped_ok == 0
+    # a tip inside the tolerance is round-off to the solver and still solved
+    small = ik_analytic.solve_pose(_tipped_out_of_plane(pose, 0.5 * ik_analytic.ORIENTATION_TOL))
+    assert small.ok and small.orientation_error == pytest.approx(0.5 * ik_analytic.ORIENTATION_TOL, rel=1e-3)
+    loose = ik_analytic.solve_pose(_tipped_out_of_plane(pose, 0.2), tol=0.3)
+    assert loose.ok and 0.2 - 1e-9 <= loose.orientation_error < 0.3

@@ -34,6 +34,10 @@ OK, OUT_OF_REACH, JOINT_LIMITS = 0, 1, 2
 _ON_AXIS = 1e-9
 #: Round-off allowance at the joint limits (rad): a solution that far outside is clipped in.
 LIMIT_TOL = 1e-9
+#: Orientation error (rad) :func:`solve_pose` accepts. A pose the arm takes exactly comes
+#: back within ~1e-12 (round-off through atan2 and the rotation product); anything larger
+#: is an orientation 5 joints cannot take (the approach axis out of the arm's plane).
+ORIENTATION_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -41,12 +45,15 @@ class IKSolution:
     """All valid joint solutions of one target, or why there is none.
 
     ``solutions`` is ``(k, 5)`` rad (k = 0..4), ``branches`` names each row
-    (``"front/up"``, ...), ``reason`` is None when k > 0.
+    (``"front/up"``, ...), ``reason`` is None when k > 0. ``orientation_error`` (rad) is
+    the rotation left between the pose asked of :func:`solve_pose` and the nearest pose
+    the arm can take (0 for task targets, which are always in the arm's plane).
     """
 
     solutions: np.ndarray
     branches: tuple[str, ...]
     reason: str | None
+    orientation_error: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -60,7 +67,7 @@ class IKSolution:
 
     def to_dict(self) -> dict:
         return {"solutions": self.solutions.tolist(), "branches": list(self.branches),
-                "reason": self.reason}
+                "reason": self.reason, "orientation_error_rad": self.orientation_error}
 
 
 def _wrap(angle):
@@ -253,34 +260,62 @@ def solve(p, pitch: float, roll: float = 0.0, limits: np.ndarray | None = None,
     return IKSolution(np.empty((0, 5)), (), "joint limits: " + "; ".join(parts))
 
 
-def solve_pose(base_T_tool: np.ndarray, limits: np.ndarray | None = None) -> IKSolution:
-    """Every valid solution for a pose ``base_T_tool`` (one the arm can take exactly).
+def _rotation_angle(a_R_b: np.ndarray) -> float:
+    """Angle (rad) of a rotation matrix, stable near 0 (from the skew part) and π."""
+    c = 0.5 * (np.trace(a_R_b) - 1.0)
+    sn = 0.5 * np.linalg.norm([a_R_b[2, 1] - a_R_b[1, 2], a_R_b[0, 2] - a_R_b[2, 0], a_R_b[1, 0] - a_R_b[0, 1]])
+    return float(math.atan2(sn, c))
 
-    Off the base axis this is ``solve(*task_from_pose(pose))``. On it the pose does not fix
-    the arm's plane through the tool point: the approach axis does, if it is not vertical;
-    if it is, yaw and roll turn about one line and only their sum is fixed, so a spread of
-    yaw angles across the base range is tried and every valid split returned.
+
+def solve_pose(base_T_tool: np.ndarray, limits: np.ndarray | None = None,
+               tol: float = ORIENTATION_TOL) -> IKSolution:
+    """Every valid solution for a pose ``base_T_tool``, if the arm can take it.
+
+    A 5-DOF arm keeps its approach axis in the vertical plane through the base axis and
+    the tool point; the pose is projected on that plane (:func:`task_from_pose`) and the
+    rotation the projection leaves is returned as ``orientation_error``. Beyond ``tol``
+    (rad, default :data:`ORIENTATION_TOL`) there is no solution and ``reason`` says by
+    how much the pose is out of reach; ``solve(*task_from_pose(pose))`` then gives the
+    nearest in-plane target, if that is wanted.
+
+    Off the base axis the plane is fixed by the tool point. On it, the approach axis
+    fixes it, if not vertical; if it is, yaw and roll turn about one line and only their
+    sum is fixed, so a spread of yaw angles across the base range is tried and every valid
+    split returned.
     """
     base_T_tool = np.asarray(base_T_tool, dtype=float)
     p = base_T_tool[:3, 3]
     if math.hypot(p[0], p[1]) > _ON_AXIS:
-        return solve(*task_from_pose(base_T_tool), limits=limits)
-    a = base_T_tool[:3, 2]
-    if math.hypot(a[0], a[1]) > 1e-9:
-        candidates = [math.atan2(a[1], a[0])]
+        candidates = [None]
     else:
-        lim = arm.JOINT_LIMITS if limits is None else np.asarray(limits, dtype=float)
-        candidates = np.linspace(lim[0, 0], lim[0, 1], 9).tolist()
-    found, names, reason = [], [], None
+        a = base_T_tool[:3, 2]
+        if math.hypot(a[0], a[1]) > 1e-9:
+            candidates = [math.atan2(a[1], a[0])]
+        else:
+            lim = arm.JOINT_LIMITS if limits is None else np.asarray(limits, dtype=float)
+            candidates = np.linspace(lim[0, 0], lim[0, 1], 9).tolist()
+    found, names, reason, kept, errors = [], [], None, [], []
     for alpha in candidates:
         pp, pitch, roll = _task_from_pose(base_T_tool, alpha)
-        sol = solve(pp, pitch, roll, limits=limits, azimuth=alpha)
+        reached = pose_from_task(pp, pitch, roll, alpha or 0.0)[:3, :3]
+        error = _rotation_angle(base_T_tool[:3, :3].T @ reached)
+        errors.append(error)
+        if error > tol:
+            reason = reason or (
+                f"orientation out of reach: the nearest pose a 5-DOF arm can take there is "
+                f"{error:.3g} rad ({math.degrees(error):.3g}°) away (tolerance {tol:.3g} rad); the "
+                "approach axis must lie in the vertical plane through the base axis and the tool point")
+            continue
+        sol = solve(pp, pitch, roll, limits=limits, azimuth=alpha or 0.0)
         found.extend(sol.solutions)
         names.extend(sol.branches)
+        kept.extend([error] * len(sol.solutions))
         reason = reason or sol.reason
     if found:
-        return IKSolution(np.array(found), tuple(names), None)
-    return IKSolution(np.empty((0, 5)), (), f"on the base axis: {reason}")
+        return IKSolution(np.array(found), tuple(names), None, max(kept))
+    if candidates != [None]:
+        reason = f"on the base axis: {reason}"
+    return IKSolution(np.empty((0, 5)), (), reason, min(errors))
 
 
 def solve_path(poses: np.ndarray, q_start: np.ndarray) -> np.ndarray:
