@@ -151,10 +151,8 @@ def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "ben
     reference = spec.reference if scenario == "benchmark" else (lambda tt: wall_reference(spec, tt))
     q_d, v_d, a_d = reference(t)
     sim = make_plant(plant, spec, gui=gui)
-    # The controller knows the arm as the plant builds it: with armature on the Pinocchio
-    # plant, without on PyBullet (which cannot model it).
-    armature = arm.ARMATURE if plant == "pinocchio" else 0.0
-    ctrl = make_controller(controller, ArmDynamics(load_arm_model(armature=armature)),
+    # The controller knows the arm as the plant builds it: both plants carry the armature.
+    ctrl = make_controller(controller, ArmDynamics(load_arm_model(armature=arm.ARMATURE)),
                            dt=spec.dt, **controller_kwargs)
     sim.reset(q_d[0], np.zeros(5))
     q_log, tau_log = np.zeros_like(q_d), np.zeros_like(q_d)

@@ -279,28 +279,60 @@ class PyBulletArm(ArmBackend):
         return self.s.render(view, width, height, fov_deg)
 
 
+#: Force limit (N) of the constraint that holds the gripper shut on the armature plant.
+GRIPPER_HOLD_FORCE = 100.0
+
+
 class PyBulletPlant:
     """Torque-driven PyBullet plant with the same interface as :class:`PinocchioPlant`.
 
-    The payload is a point-mass link at the tool, the tool force an external force. Coulomb
-    friction is a velocity motor with target 0 and force limit ``f_c`` — PyBullet solves it
-    as a constraint, i.e. implicitly, which a light link (no armature here) needs to stay
-    stable — and viscous friction a torque ``−b q̇``. Each control period ``dt`` is split
-    into ``substeps`` physics steps with the torque held.
+    The payload is a point-mass link at the tool. PyBullet has no joint armature (no URDF
+    field, no ``changeDynamics`` parameter; bullet3 issue #2249), so with ``armature > 0``
+    (the default, the Pinocchio plant's 0.028 kg·m²) each physics step applies the torque
+    that makes PyBullet's own dynamics ``M q̈ + h = τ'`` produce the acceleration of the
+    arm *with* the reflected rotor inertia ``A = armature · I`` on the arm's joints:
+
+        q̈ = (M + A)⁻¹ (τ_j − h),   τ' = τ_j − A q̈,
+
+    with ``M`` (the arm's block of ``calculateMassMatrix``) and ``h`` (gravity, Coriolis,
+    from ``calculateInverseDynamics``) at the current state, and ``τ_j`` every joint-side
+    torque: the clipped command, viscous ``−b q̇``, Coulomb ``−f_c tanh(q̇/ε)`` (as the
+    Pinocchio plant) and the tool force ``J_vᵀ F``. The gripper is held shut, as the
+    Pinocchio model locks it. PyBullet then integrates (semi-implicit Euler,
+    ``substeps`` per control period).
+
+    With ``armature = 0`` the plant is the bare URDF: Coulomb friction is then a velocity
+    motor with target 0 and force limit ``f_c``, which PyBullet solves as a constraint
+    (implicitly), as a link that light needs to stay stable, and the tool force an
+    external force.
     """
 
     name = "pybullet"
 
     def __init__(self, payload: float = 0.0, viscous: float = 0.0, coulomb: float = 0.0,
                  torque_limit=arm.TORQUE_LIMITS, tool_force: Callable[[float], np.ndarray] | None = None,
-                 dt: float = 1e-3, substeps: int = 10, gui: bool = False):
+                 dt: float = 1e-3, substeps: int = 10, gui: bool = False, armature: float = arm.ARMATURE,
+                 friction_smoothing: float = 1e-3):
+        if armature < 0:
+            raise ValueError(f"armature must be >= 0 kg·m², got {armature}")
         self.substeps = int(substeps)
         self.session = PyBulletSession(time_step=dt / self.substeps, payload_kg=payload, gui=gui)
         s = self.session
         s.disable_motors(s.movable)
-        p.setJointMotorControlArray(s.body, s.arm_joints, p.VELOCITY_CONTROL,
-                                    targetVelocities=[0.0] * 5, forces=[float(coulomb)] * 5,
-                                    physicsClientId=s.client)
+        self.armature = float(armature)
+        self.coulomb = float(coulomb)
+        self.eps = float(friction_smoothing)
+        if self.armature == 0.0:
+            p.setJointMotorControlArray(s.body, s.arm_joints, p.VELOCITY_CONTROL,
+                                        targetVelocities=[0.0] * 5, forces=[self.coulomb] * 5,
+                                        physicsClientId=s.client)
+        else:
+            # The gripper held shut, as the Pinocchio model locks it: a velocity constraint
+            # whose force acts on the gripper's row only, so the arm's rows of M q̈ + h = τ'
+            # are exactly those of the arm block.
+            p.setJointMotorControl2(s.body, s.gripper_joint, p.VELOCITY_CONTROL, targetVelocity=0.0,
+                                    force=GRIPPER_HOLD_FORCE, physicsClientId=s.client)
+        self._arm_dof = np.array([s.movable.index(j) for j in s.arm_joints])
         self.viscous = float(viscous)
         self.torque_limit = np.asarray(torque_limit, float)
         self.tool_force = tool_force
@@ -316,6 +348,32 @@ class PyBulletPlant:
             p.resetJointState(s.body, j, float(qi), float(vi), physicsClientId=s.client)
         self.q, self.v, self.t = np.array(q, float), v.copy(), float(t)
 
+    def _tool_jacobian(self, q_all: list) -> np.ndarray:
+        """``J_v`` (3, n_movable) of the tool link's frame origin (where the force acts)."""
+        s = self.session
+        st = p.getLinkState(s.body, s.tool_link, computeForwardKinematics=True, physicsClientId=s.client)
+        com_R = np.array(p.getMatrixFromQuaternion(st[1])).reshape(3, 3)
+        local = com_R.T @ (np.asarray(st[4]) - np.asarray(st[0]))  # calculateJacobian wants COM-frame coords
+        zeros = [0.0] * len(q_all)
+        lin, _ = p.calculateJacobian(s.body, s.tool_link, local.tolist(), q_all, zeros, zeros,
+                                     physicsClientId=s.client)
+        return np.asarray(lin)
+
+    def _armature_torque(self, tau: np.ndarray) -> np.ndarray:
+        """τ' for PyBullet so that it moves as the arm with armature would (class docstring)."""
+        s = self.session
+        q_all, v_all = s.joint_states(s.movable)
+        q_list = list(map(float, q_all))
+        a = self._arm_dof
+        v = v_all[a]
+        tau_j = tau - self.viscous * v - self.coulomb * np.tanh(v / self.eps)
+        if self.tool_force is not None:
+            tau_j = tau_j + self._tool_jacobian(q_list)[:, a].T @ np.asarray(self.tool_force(self.t), float)
+        M = np.asarray(p.calculateMassMatrix(s.body, q_list, physicsClientId=s.client))[np.ix_(a, a)]
+        h = s.inverse_dynamics(q_all, v_all, np.zeros(len(q_all)))[a]
+        qdd = np.linalg.solve(M + self.armature * np.eye(len(a)), tau_j - h)
+        return tau_j - self.armature * qdd
+
     def step(self, tau, dt: float) -> tuple[np.ndarray, np.ndarray]:
         if abs(dt - self.dt) > 1e-12:
             raise ValueError(f"PyBulletPlant steps at its dt = {self.dt} s, got {dt}")
@@ -323,13 +381,16 @@ class PyBulletPlant:
         tau = np.clip(np.asarray(tau, float), -self.torque_limit, self.torque_limit)
         h = dt / self.substeps
         for _ in range(self.substeps):
-            p.setJointMotorControlArray(s.body, s.arm_joints, p.TORQUE_CONTROL,
-                                        forces=list(tau - self.viscous * self.v),
+            if self.armature > 0.0:
+                applied = self._armature_torque(tau)
+            else:
+                applied = tau - self.viscous * self.v
+                if self.tool_force is not None:
+                    pos = s.link_pose(s.tool_link)[:3, 3]
+                    p.applyExternalForce(s.body, s.tool_link, list(map(float, self.tool_force(self.t))),
+                                         pos.tolist(), p.WORLD_FRAME, physicsClientId=s.client)
+            p.setJointMotorControlArray(s.body, s.arm_joints, p.TORQUE_CONTROL, forces=list(map(float, applied)),
                                         physicsClientId=s.client)
-            if self.tool_force is not None:
-                pos = s.link_pose(s.tool_link)[:3, 3]
-                p.applyExternalForce(s.body, s.tool_link, list(map(float, self.tool_force(self.t))),
-                                     pos.tolist(), p.WORLD_FRAME, physicsClientId=s.client)
             s.step()
             self.t += h
             self.q, self.v = s.joint_states(s.arm_joints)
