@@ -64,8 +64,9 @@ def tracking(out: Path, plants) -> str:
              f"{spec.payload_kg} kg at the tool, viscous {spec.viscous} N·m·s/rad, Coulomb "
              f"{spec.coulomb} N·m, tool force {spec.step_force_n} N down from t = {spec.step_time} s "
              f"+ {spec.sine_force_n} N at {spec.sine_force_hz} Hz along x; torque clip ±3 N·m; RMS "
-             f"over t in {list(spec.window)} s. Pinocchio plant: armature {model.ARMATURE} kg·m² "
-             "(known). PyBullet plant: no armature (PyBullet cannot model it), controllers told so.",
+             f"over t in {list(spec.window)} s. Both plants: armature {model.ARMATURE} kg·m² per joint "
+             "(known to the controllers); PyBullet has none of its own, so its plant applies the torque "
+             "that gives (M + A) q̈ = τ − h from PyBullet's own M and h (docs/arm.md).",
              "SMC: boundary layer φ = 0.05 rad/s, H = 0.4 N·m; DOB cutoff 300 rad/s.", "",
              "| plant | scenario | controller | RMS (deg) | max (deg) | tool RMS (mm) | tool max (mm) |"
              " per-joint RMS (deg) | peak torque (N·m) |",
@@ -175,18 +176,32 @@ def workspace(out: Path) -> str:
                   lines)
 
 
+#: The report's sections in README order; each writes ``<name>.md`` and ``<name>.json``.
+SECTIONS = ("agreement", "tracking", "pick_place", "torque_budget", "workspace")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="reports/arm")
     ap.add_argument("--samples", type=int, default=1000, help="agreement configurations")
     ap.add_argument("--trials", type=int, default=20, help="pick-and-place trials")
     ap.add_argument("--skip-ik", action="store_true", help="keep the existing ik_benchmark.*")
+    ap.add_argument("--only", choices=tuple(SECTIONS), action="append", default=None,
+                    help="regenerate only this section (repeatable); the others keep their files")
     args = ap.parse_args(argv)
     out = Path(args.out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    parts = [agreement(out, args.samples), tracking(out, ("pinocchio", "pybullet")),
-             pick_place(out, args.trials), torques(out), workspace(out)]
-    if not args.skip_ik:
+    runs = {"agreement": lambda: agreement(out, args.samples),
+            "tracking": lambda: tracking(out, ("pinocchio", "pybullet")),
+            "pick_place": lambda: pick_place(out, args.trials), "torque_budget": lambda: torques(out),
+            "workspace": lambda: workspace(out)}
+    parts = []
+    for name in SECTIONS:
+        if args.only is None or name in args.only:
+            parts.append(runs[name]())
+        elif (out / f"{name}.md").exists():
+            parts.append((out / f"{name}.md").read_text())
+    if not args.skip_ik and args.only is None:
         import arm_ik
 
         arm_ik.main(["--out", str(out)])

@@ -5,8 +5,8 @@
 
 Same start distribution as bench/servo_report.py (goal at 0.5 m, ≤ 0.3 m, ≤ 60°), fewer
 runs because each iteration renders and detects. A square looks the same after a quarter
-turn, so a start rolled more than 45° about the optical axis converges to the symmetric
-view; the feature error is what is scored, as in the exact-image report. The starts are
+turn; the mark by one corner of the rendered tile names the corners, so every converged
+run must end at the taught pose, and the largest rotation left from it is reported. The starts are
 the exact-image ones: a start whose corner lies within 2 px of the image border counts as
 in view there, but the detector does not trust a quad that touches the border, so such a
 run stops at once ("tile not detected").
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -48,12 +49,14 @@ def main() -> None:
     lines = ["# Image-in-the-loop servo from random starts", "",
              f"Regenerate: `python bench/servo_report_rendered.py` (seed {args.seed}, {args.runs} starts drawn as in",
              "convergence.md). Every iteration renders the 640×480 view and detects the corners.", "",
-             "| law | converged | rate | median iter | max iter | failures by cause | time (s) |",
-             "|---|---|---|---|---|---|---|"]
+             "| law | converged | rate | median iter | max iter | max rotation from the goal (deg) | "
+             "failures by cause | time (s) |",
+             "|---|---|---|---|---|---|---|---|"]
     for label, r in rows.items():
         fails = ", ".join(f"{k}: {v}" for k, v in r["failures"].items()) or "none"
         lines.append(f"| {label} | {r['converged']}/{r['runs']} | {100 * r['rate']:.1f} % | "
-                     f"{r['iterations_median']:.0f} | {r['iterations_max']} | {fails} | {r['seconds']:.0f} |")
+                     f"{r['iterations_median']:.0f} | {r['iterations_max']} | "
+                     f"{math.degrees(r['rotation_to_goal_max_converged']):.3f} | {fails} | {r['seconds']:.0f} |")
     (OUT / "convergence_rendered.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

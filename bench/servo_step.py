@@ -7,11 +7,14 @@ Rows:
 - law only: from the 4 measured corner pixels (and, for IBVS, their depths) to the
   camera twist: features, interaction matrix, pseudo-inverse (IBVS); solvePnP
   IPPE_SQUARE and the c*_T_c law (PBVS).
-- full step: the same plus projecting the 4 points from the current pose and applying
-  the twist to the camera pose, which is what the toolbox's ``IBVS.step`` /
-  ``PBVS.step`` do (they also append a history record, without graphics here).
+- full step, the like-for-like row: what the toolbox's ``IBVS.step`` / ``PBVS.step`` do
+  — project the 4 points from the current pose, features, interaction matrix with the
+  true depths (IBVS) or the pose from the points (PBVS), the law, the twist applied to
+  the camera pose, a history record appended — without graphics, on both sides.
 Both sides run the toolbox's canned scenario: 4 points at the corners of a 0.5 m
-square, the default 1000×1000 camera (f = 800 px).
+square, the default 1000×1000 camera (f = 800 px). The full steps of eyehand and of
+the toolbox are timed in alternating rounds, so both see the same machine load; each
+figure is the best round.
 """
 
 from __future__ import annotations
@@ -31,18 +34,28 @@ C_T_O = pose_from_translation_theta_u([0.2, -0.1, 2.5], [0.1, -0.15, 0.5])
 CD_T_O = pose_from_translation_theta_u([0.0, 0.0, 1.5], [0.0, 0.0, 0.0])
 
 
+def _round(fn, repeat: int) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - t0) / repeat, (time.process_time() - c0) / repeat
+
+
 def best_of(fn, repeat: int, rounds: int = 7) -> tuple[float, float]:
     """Per-call time (s) as (wall clock, CPU time of this process (all threads)), each the minimum over
     rounds of the mean over ``repeat`` calls. On a machine shared with other jobs the
     wall clock includes time spent descheduled; the process CPU time does not."""
-    wall, cpu = [], []
+    times = [_round(fn, repeat) for _ in range(rounds)]
+    return min(t[0] for t in times), min(t[1] for t in times)
+
+
+def best_of_alternating(fns, repeats, rounds: int = 7) -> list[tuple[float, float]]:
+    """:func:`best_of` for several functions, timed in turn within each round."""
+    times = [[] for _ in fns]
     for _ in range(rounds):
-        t0, c0 = time.perf_counter(), time.process_time()
-        for _ in range(repeat):
-            fn()
-        wall.append((time.perf_counter() - t0) / repeat)
-        cpu.append((time.process_time() - c0) / repeat)
-    return min(wall), min(cpu)
+        for k, (fn, n) in enumerate(zip(fns, repeats)):
+            times[k].append(_round(fn, n))
+    return [(min(t[0] for t in ts), min(t[1] for t in ts)) for ts in times]
 
 
 def eyehand_fns():
@@ -59,23 +72,28 @@ def eyehand_fns():
     def pbvs_law():
         return pbvs_velocity(tile_pose_from_corners(CAM, uv, SIDE), CD_T_O, 0.08)[0]
 
-    state = {"o_T_c": inv_pose(C_T_O)}
+    state = {"o_T_c": inv_pose(C_T_O), "history": []}
 
     def ibvs_step():
         c_T_o = inv_pose(state["o_T_c"])
         c_P = o_P @ c_T_o[:3, :3].T + c_T_o[:3, 3]
-        s = point_features(CAM, CAM.project(c_P))
-        v = ibvs_velocity(interaction_matrix(s, c_P[:, 2]), s - s_star, 0.08)
+        uv = CAM.project(c_P)
+        s = point_features(CAM, uv)
+        e = s - s_star
+        v = ibvs_velocity(interaction_matrix(s, c_P[:, 2]), e, 0.08)
         state["o_T_c"] = state["o_T_c"] @ exp_twist(v)
+        state["history"].append((uv, v, e))
 
     def pbvs_step():
         c_T_o = inv_pose(state["o_T_c"])
         uv = CAM.project(o_P @ c_T_o[:3, :3].T + c_T_o[:3, 3])
-        v, _ = pbvs_velocity(tile_pose_from_corners(CAM, uv, SIDE), CD_T_O, 0.08)
+        v, e = pbvs_velocity(tile_pose_from_corners(CAM, uv, SIDE), CD_T_O, 0.08)
         state["o_T_c"] = state["o_T_c"] @ exp_twist(v)
+        state["history"].append((uv, v, e))
 
     def reset():
         state["o_T_c"] = inv_pose(C_T_O)
+        state["history"] = []
 
     return ibvs_law, pbvs_law, ibvs_step, pbvs_step, reset
 
@@ -103,21 +121,22 @@ def main() -> None:
     ibvs_law, pbvs_law, ibvs_step, pbvs_step, reset = eyehand_fns()
     rows = [("IBVS law (4 points, current L)", best_of(ibvs_law, n), None),
             ("PBVS law (IPPE_SQUARE + c*_T_c law)", best_of(pbvs_law, n), None)]
-    reset()
-    ib = best_of(ibvs_step, n)
-    reset()
-    pb = best_of(pbvs_step, n)
     peers = toolbox_fns()
+    reset()
     if peers is None:
         print("machinevision-toolbox-python is not installed: pip install machinevision-toolbox-python")
+        ib, pb = best_of_alternating([ibvs_step, pbvs_step], [n // 10, n // 10])
         tb_ib = tb_pb = None
     else:
         ibvs, pbvs = peers
         m = max(200, n // 50)
         ibvs.init()
-        tb_ib = best_of(lambda: ibvs.step(0), m)
         pbvs.init()
-        tb_pb = best_of(lambda: pbvs.step(0), m)
+        # A step costs the same wherever the camera is, so both sides may run on past
+        # convergence; eyehand gets more calls per round because each is shorter.
+        k = max(m, n // 10)
+        ib, tb_ib, pb, tb_pb = best_of_alternating(
+            [ibvs_step, lambda: ibvs.step(0), pbvs_step, lambda: pbvs.step(0)], [k, m, k, m])
     rows += [("IBVS full step", ib, tb_ib), ("PBVS full step", pb, tb_pb)]
     print(f"{'iteration (µs per call: wall / process CPU)':44s} {'eyehand':>15s} {'toolbox':>15s} {'ratio (CPU)':>12s}")
     for name, ours, theirs in rows:

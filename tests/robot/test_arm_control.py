@@ -119,3 +119,44 @@ def test_encoder_quantisation_limits_tracking_to_about_a_tick():
     # the controller cannot see below one tick, so it cannot do much better than that, and
     # the observer still removes most of the payload error (CTC alone: several degrees)
     assert 0.1 * tick_deg < r.rms_deg < 3 * tick_deg
+
+
+def test_extended_state_observer_gains_place_the_poles():
+    # The error of the current estimator evolves as e⁺ = A (I − L C) e: all three of its
+    # eigenvalues must sit at exp(−bandwidth dt), the closed-form pole placement.
+    from eyehand.robot.controllers import ExtendedStateObserver
+
+    dt, bandwidth = 1e-3, 60.0
+    L = ExtendedStateObserver._gains(bandwidth, dt)
+    A = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    C = np.array([[1.0, 0.0, 0.0]])
+    closed = A @ (np.eye(3) - np.outer(L, C))
+    # the characteristic polynomial is (z − p)³: compare coefficients, which are well
+    # conditioned (a triple root itself is not: eigenvalues scatter by eps^(1/3))
+    p = np.exp(-bandwidth * dt)
+    np.testing.assert_allclose(np.poly(closed), [1.0, -3 * p, 3 * p * p, -p**3], atol=1e-12)
+
+
+def test_real_sensing_delays_and_quantises_what_the_controller_sees():
+    from eyehand.robot.tracking import BenchmarkSpec, _Encoder
+
+    spec = BenchmarkSpec(encoder_ticks=4096, delay_steps=1)
+    tick = 2 * np.pi / 4096
+    sensor = _Encoder(spec, np.zeros(5))
+    first, _ = sensor(np.full(5, 10.4 * tick))
+    second, _ = sensor(np.full(5, 20.6 * tick))
+    # one period late, and rounded to the nearest tick
+    np.testing.assert_array_equal(first, np.zeros(5))
+    np.testing.assert_allclose(second, np.full(5, 10 * tick), rtol=0, atol=1e-15)
+
+
+@pytest.mark.slow
+def test_real_sensing_best_controller_meets_the_target():
+    # Issue 17: 4096-tick positions, 1 ms old, 1 kHz. Without estimation the observer of
+    # the ideal-sensing benchmark loses an order of magnitude (≈ 0.12°); the extended
+    # state observer with delay compensation must hold 0.05° and 0.5 mm (one tick is
+    # 0.088°: the target is half a tick RMS).
+    r = run_tracking("smc+eso", sensing="real").result
+    assert r.extra["encoder_ticks"] == 4096 and r.extra["delay_steps"] == 1
+    assert r.rms_deg <= 0.05 and r.tool_rms_mm <= 0.5
+    assert r.torque_limit_respected

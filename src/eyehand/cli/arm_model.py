@@ -173,13 +173,13 @@ def cmd_track(args) -> int:
         print("eyehand arm track: --gui needs --plant pybullet", file=sys.stderr)
         return 2
     run = run_tracking(args.controller, plant=args.plant, scenario=args.scenario,
-                       payload_kg=args.payload_kg, gui=args.gui)
+                       payload_kg=args.payload_kg, gui=args.gui, sensing=args.sensing)
     r = run.result
     payload = {"result": r.to_dict()}
     if args.plot:
         payload["figure"] = str(plot_tracking(run, Path(args.plot),
                                               f"{r.controller} on {r.plant}, {r.scenario}"))
-    lines = [f"{r.controller} on {r.plant} ({r.scenario}, payload {r.payload_kg} kg): "
+    lines = [f"{r.controller} on {r.plant} ({r.scenario}, {args.sensing} sensing, payload {r.payload_kg} kg): "
              f"RMS {r.rms_deg:.4g} deg, max {r.max_deg:.4g} deg, tool RMS {r.tool_rms_mm:.4g} mm, "
              f"max {r.tool_max_mm:.4g} mm",
              "per joint RMS (deg): " + ", ".join(f"{v:.4g}" for v in r.rms_deg_per_joint),
@@ -193,8 +193,8 @@ def cmd_track(args) -> int:
 
 def add_commands(subparsers) -> None:
     """Add info, fk, ik, maps and track to the ``eyehand arm`` sub-parsers."""
-    from eyehand.robot.controllers import CONTROLLERS
-    from eyehand.robot.tracking import PLANTS, SCENARIOS
+    from eyehand.robot.controllers import CONTROLLERS, OBSERVED_CONTROLLERS
+    from eyehand.robot.tracking import PLANTS, SCENARIOS, SENSING
 
     def leaf(name, help_, func):
         parser = subparsers.add_parser(name, help=help_, description=help_)
@@ -229,9 +229,14 @@ def add_commands(subparsers) -> None:
     maps.add_argument("--out", default="reports/arm", help="directory of the figure")
 
     track = leaf("track", "run a tracking controller on a plant and report its errors", cmd_track)
-    track.add_argument("--controller", choices=CONTROLLERS, default="smc+dob")
+    track.add_argument("--controller", choices=CONTROLLERS + OBSERVED_CONTROLLERS, default="smc+dob",
+                       help="+dob: disturbance observer on measured velocities; +eso: extended state "
+                       "observer with delay compensation, for --sensing real (default smc+dob)")
     track.add_argument("--plant", choices=PLANTS, default="pinocchio")
     track.add_argument("--scenario", choices=SCENARIOS, default="benchmark")
+    track.add_argument("--sensing", choices=SENSING, default="ideal",
+                       help="ideal: exact instant joint states; real: 4096-tick positions 1 ms old "
+                       "(the STS3215 at 1 kHz) (default ideal)")
     track.add_argument("--payload-kg", type=_finite, default=None,
                        help="payload at the tool, unknown to the controller (default 0.15)")
     track.add_argument("--gui", action="store_true",

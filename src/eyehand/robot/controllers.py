@@ -151,7 +151,82 @@ class DisturbanceObserver(Controller):
         return tau
 
 
+class ExtendedStateObserver(Controller):
+    """Wrap a controller with a model-based state and disturbance observer for real sensing:
+    quantised positions only, ``delay`` periods old.
+
+    Per joint the observer runs the discrete model of ``q̈ = M̂⁻¹(τ − Ĉq̇ − ĝ) + a_d`` with
+    states ``(q, q̇, a_d)`` (``a_d`` the acceleration of everything the nominal model
+    misses, held constant over a period). Each period it corrects its estimate of the
+    state at the measurement's time with the innovation ``y − q̂`` (gains by pole
+    placement, all three poles at ``exp(−bandwidth Δt)``), then predicts ``delay`` periods
+    forward through the torques already applied, which compensates the measurement delay.
+    The inner controller gets the predicted ``(q̂, q̂̇)``; ``M̂ â_d`` is subtracted from its
+    torque, as a disturbance observer does.
+
+    ``bandwidth`` 150 rad/s is the best of a scan on the real-sensing benchmark
+    (docs/arm.md): slower, the disturbance estimate lags the Coulomb friction's reversals;
+    faster, the quantisation noise comes through and the torque saturates.
+    """
+
+    def __init__(self, inner: Controller, bandwidth: float = 150.0, dt: float = 1e-3, delay: int = 1):
+        super().__init__(inner.nominal, inner.kp, inner.kd, inner.torque_limit)
+        if not (bandwidth > 0 and dt > 0 and delay >= 0):
+            raise ValueError(f"bandwidth and dt must be > 0 and delay >= 0, got {bandwidth}, {dt}, {delay}")
+        self.inner = inner
+        self.name = f"{inner.name}+eso"
+        self.bandwidth, self.dt, self.delay = float(bandwidth), float(dt), int(delay)
+        self.gain = self._gains(bandwidth, dt)
+        self.reset()
+
+    @staticmethod
+    def _gains(bandwidth: float, dt: float) -> np.ndarray:
+        """Current-estimator gain ``L`` (3,): eig(A (I − L C)) = exp(−bandwidth dt), thrice."""
+        A = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        C = np.array([[1.0, 0.0, 0.0]])
+        pole = np.exp(-bandwidth * dt)
+        obs = np.vstack([C, C @ A, C @ A @ A])
+        char = A @ A @ A - 3 * pole * A @ A + 3 * pole**2 * A - pole**3 * np.eye(3)  # (A − p)³
+        predictor = char @ np.linalg.solve(obs, [0.0, 0.0, 1.0])                      # Ackermann
+        return np.linalg.solve(A, predictor)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.x = None          # (3, n): q, q̇, a_d at the time of the next measurement
+        self.applied = []      # torques applied since that time, oldest first
+
+    def _propagate(self, x, tau):
+        q, v, a_d = x
+        acc = self.nominal.forward_dynamics(q, v, tau) + a_d
+        v_next = v + acc * self.dt
+        return np.array([q + (v + v_next) * self.dt / 2, v_next, a_d])
+
+    def command(self, t, q, v, q_d, v_d, a_d):
+        y = np.asarray(q, float)
+        if self.x is None:
+            self.x = np.array([y, np.zeros_like(y), np.zeros_like(y)])
+            self.applied = [self.nominal.gravity(y)] * self.delay
+        self.x = self.x + np.outer(self.gain, y - self.x[0])
+        # The corrected state is at the measurement's time; advance it one period with the
+        # oldest applied torque for the next correction, and to now through all of them.
+        now = self.x.copy()
+        for k, tau_k in enumerate(self.applied):
+            now = self._propagate(now, tau_k)
+            if k == 0:
+                nxt = now.copy()
+        tau = self.inner(t, now[0], now[1], q_d, v_d, a_d) - self.nominal.mass_matrix(now[0]) @ now[2]
+        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        self.applied.append(tau)
+        if self.delay == 0:
+            nxt = self._propagate(self.x, tau)
+        self.x = nxt
+        self.applied = self.applied[-self.delay:] if self.delay else []
+        return tau
+
+
 CONTROLLERS = ("pd", "ctc", "smc", "ctc+dob", "smc+dob")
+#: Controllers for real sensing (quantised, delayed positions): the extended state observer.
+OBSERVED_CONTROLLERS = ("ctc+eso", "smc+eso")
 
 
 def make_controller(name: str, nominal: ArmDynamics | None = None, dt: float = 1e-3,
@@ -159,10 +234,14 @@ def make_controller(name: str, nominal: ArmDynamics | None = None, dt: float = 1
     """A controller by its CLI name (:data:`CONTROLLERS`)."""
     base = name.split("+")[0]
     classes = {"pd": PDGravity, "ctc": ComputedTorque, "smc": PDSlidingMode}
-    if name not in CONTROLLERS:
-        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    if name not in CONTROLLERS + OBSERVED_CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS + OBSERVED_CONTROLLERS)}, "
+                         f"got {name!r}")
     dob_kwargs = {k: kwargs.pop(k) for k in ("cutoff",) if k in kwargs}
+    eso_kwargs = {k: kwargs.pop(k) for k in ("bandwidth", "delay") if k in kwargs}
     ctrl = classes[base](nominal, **kwargs)
     if name.endswith("+dob"):
         ctrl = DisturbanceObserver(ctrl, dt=dt, **dob_kwargs)
+    elif name.endswith("+eso"):
+        ctrl = ExtendedStateObserver(ctrl, dt=dt, **eso_kwargs)
     return ctrl

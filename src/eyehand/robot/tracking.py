@@ -31,6 +31,10 @@ from eyehand.robot.trajectories import quintic
 
 SCENARIOS = ("benchmark", "wall")
 PLANTS = ("pinocchio", "pybullet")
+#: ``ideal``: exact, instant joint states. ``real``: what the STS3215 gives a 1 kHz loop —
+#: positions quantised to 4096 ticks per turn, 1 ms old (:data:`REAL_SENSING`).
+SENSING = ("ideal", "real")
+REAL_SENSING = {"encoder_ticks": arm.TICKS_PER_REV, "delay_steps": 1}
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,8 @@ class BenchmarkSpec:
     #: it, velocity is the first-order filtered difference of the quantised positions.
     encoder_ticks: int | None = None
     velocity_filter: float = 200.0
+    #: Measurement delay in control periods: the controller sees the state this many periods old.
+    delay_steps: int = 0
 
     def reference(self, t: np.ndarray):
         """``(q_d, q̇_d, q̈_d)`` each ``(len(t), 5)``."""
@@ -135,12 +141,20 @@ def make_plant(name: str, spec: BenchmarkSpec, gui: bool = False):
 
 def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "benchmark",
                  payload_kg: float | None = None, spec: BenchmarkSpec | None = None,
-                 gui: bool = False, **controller_kwargs) -> TrackingRun:
+                 gui: bool = False, sensing: str = "ideal", **controller_kwargs) -> TrackingRun:
     """Run one controller on one plant and scenario; see the module docstring.
 
     ``gui=True`` opens PyBullet's window for the ``pybullet`` plant (needs a display).
+    ``sensing="real"`` sets :data:`REAL_SENSING` on the spec; the ``+eso`` controllers are
+    built for it (they are told the delay).
     """
     spec = BenchmarkSpec() if spec is None else spec
+    if sensing not in SENSING:
+        raise ValueError(f"sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
+    if sensing == "real":
+        spec = BenchmarkSpec(**{**spec.__dict__, **REAL_SENSING})
+    if controller.endswith("+eso"):
+        controller_kwargs.setdefault("delay", spec.delay_steps)
     if payload_kg is not None:
         if payload_kg < 0:
             raise ValueError(f"payload_kg must be >= 0, got {payload_kg}")
@@ -157,7 +171,7 @@ def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "ben
     sim.reset(q_d[0], np.zeros(5))
     q_log, tau_log = np.zeros_like(q_d), np.zeros_like(q_d)
     q, v = sim.q.copy(), sim.v.copy()
-    sensor = _Encoder(spec, q) if spec.encoder_ticks else None
+    sensor = _Encoder(spec, q) if spec.encoder_ticks or spec.delay_steps else None
     for k, tk in enumerate(t):
         q_meas, v_meas = sensor(q) if sensor else (q, v)
         tau = ctrl(tk, q_meas, v_meas, q_d[k], v_d[k], a_d[k])
@@ -170,17 +184,23 @@ def run_tracking(controller: str, plant: str = "pinocchio", scenario: str = "ben
 
 
 class _Encoder:
-    """Quantised joint positions and a filtered finite-difference velocity."""
+    """Quantised (if ``encoder_ticks``), delayed (by ``delay_steps``) joint positions and a
+    filtered finite-difference velocity of them."""
 
     def __init__(self, spec: BenchmarkSpec, q0: np.ndarray):
-        self.res = 2 * np.pi / spec.encoder_ticks
+        self.res = 2 * np.pi / spec.encoder_ticks if spec.encoder_ticks else 0.0
         self.dt = spec.dt
         self.alpha = spec.velocity_filter * spec.dt / (1 + spec.velocity_filter * spec.dt)
-        self.prev = np.round(q0 / self.res) * self.res
+        self.prev = self._quantise(q0)
         self.v = np.zeros_like(q0)
+        self.queue = [self.prev] * spec.delay_steps
+
+    def _quantise(self, q):
+        return np.round(q / self.res) * self.res if self.res else np.array(q, float)
 
     def __call__(self, q: np.ndarray):
-        qm = np.round(q / self.res) * self.res
+        self.queue.append(self._quantise(q))
+        qm = self.queue.pop(0)
         self.v = self.v + self.alpha * ((qm - self.prev) / self.dt - self.v)
         self.prev = qm
         return qm, self.v.copy()
@@ -201,4 +221,4 @@ def _score(name, plant, scenario, spec, t, q, q_d, tau) -> TrackingResult:
         float(np.sqrt(np.mean(tool_err**2))), float(tool_err.max()),
         tuple(float(x) for x in peak), bool(np.all(peak <= arm.TORQUE_LIMITS + 1e-12)),
         spec.window, {"tool_error_sample_period_s": 10 * spec.dt,
-                      "encoder_ticks": spec.encoder_ticks})
+                      "encoder_ticks": spec.encoder_ticks, "delay_steps": spec.delay_steps})

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from eyehand.servo.pose import square_corners
-from eyehand.servo.se3 import inv_pose, pose_from_translation_theta_u
+from eyehand.servo.se3 import inv_pose, pose_from_translation_theta_u, theta_u_from_matrix
 from eyehand.servo.sim import ServoConfig, default_camera, run_servo
 from eyehand.servo.visibility import check_visibility
 
@@ -66,6 +66,9 @@ class CampaignResult:
     final_error_max_converged: float
     config: ServoConfig
     failed_starts: list = field(default_factory=list)
+    #: Largest rotation (rad) between a converged run's final pose and the goal pose: a run
+    #: that matched the features with the corners misnamed would end 90° or 180° away.
+    rotation_to_goal_max_converged: float = math.nan
 
     @property
     def rate(self) -> float:
@@ -77,6 +80,7 @@ class CampaignResult:
             "failures": dict(self.failures), "iterations_median": self.iterations_median,
             "iterations_max": self.iterations_max,
             "final_error_max_converged": self.final_error_max_converged,
+            "rotation_to_goal_max_converged": self.rotation_to_goal_max_converged,
             "config": self.config.to_dict(), "failed_starts": self.failed_starts,
         }
 
@@ -84,13 +88,15 @@ class CampaignResult:
 def run_campaign(starts, cd_T_o, config: ServoConfig, label: str = "", progress=None) -> CampaignResult:
     """Run ``config`` from every start in ``starts`` (a list of ``c_T_o``)."""
     config = replace(config, record=False)
-    conv, iters, errs, causes, failed = 0, [], [], Counter(), []
+    conv, iters, errs, turns, causes, failed = 0, [], [], [], Counter(), []
     for i, c_T_o in enumerate(starts):
         r = run_servo(c_T_o, cd_T_o, config)
         if r.converged:
             conv += 1
             iters.append(r.iterations)
             errs.append(r.final_error)
+            turn = np.asarray(cd_T_o)[:3, :3] @ np.asarray(r.c_T_o_final)[:3, :3].T
+            turns.append(float(np.linalg.norm(theta_u_from_matrix(turn))))
         else:
             causes[failure_cause(r.stop_reason)] += 1
             failed.append({"index": i, "stop_reason": r.stop_reason, "c_T_o": np.asarray(c_T_o).tolist()})
@@ -102,4 +108,5 @@ def run_campaign(starts, cd_T_o, config: ServoConfig, label: str = "", progress=
         iterations_max=int(max(iters)) if iters else 0,
         final_error_max_converged=float(max(errs)) if errs else math.nan,
         config=config, failed_starts=failed,
+        rotation_to_goal_max_converged=float(max(turns)) if turns else math.nan,
     )
