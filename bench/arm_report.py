@@ -108,7 +108,29 @@ def tracking(out: Path, plants) -> str:
     lines += ["", "With the STS3215's 4096-tick encoder (one tick = 0.088°) and velocity from "
               "filtered differences (200 rad/s), the observer must be slowed and the error is about "
               "one tick: the sub-0.01° rows need ideal sensing."]
+    lines += sensing_rows(results)
     return _write(out, "tracking", {"results": results}, lines)
+
+
+def sensing_rows(results: list) -> list[str]:
+    """Ideal against real sensing (`--sensing real`), `benchmark` reference, both plants."""
+    lines = ["", "### Sensing (`eyehand arm track --sensing real`)", "",
+             "Real sensing is what an STS3215 gives a 1 kHz loop: positions quantised to 4096 ticks per "
+             "turn, 1 ms old, no velocity. `+dob` differentiates and filters the positions (200 rad/s) and "
+             "observes the disturbance from them (cutoff 50 rad/s); `+eso` is the extended state observer: "
+             "per joint (q, q̇, disturbance acceleration) on the nominal model, poles at 150 rad/s, the delay "
+             "compensated by predicting through the torques already applied.", "",
+             "| plant | sensing | controller | RMS (deg) | max (deg) | tool RMS (mm) | tool max (mm) | "
+             "peak torque (N·m) |", "|---|---|---|---|---|---|---|---|"]
+    cases = [("pinocchio", "ideal", "smc+dob", {}), ("pinocchio", "real", "smc+dob", {"cutoff": 50.0}),
+             ("pinocchio", "real", "ctc+eso", {}), ("pinocchio", "real", "smc+eso", {}),
+             ("pybullet", "ideal", "smc+dob", {}), ("pybullet", "real", "smc+eso", {})]
+    for plant, sensing, ctrl, kw in cases:
+        r = run_tracking(ctrl, plant=plant, sensing=sensing, **kw).result
+        results.append({**r.to_dict(), "case": f"{sensing} sensing"})
+        lines.append(f"| {plant} | {sensing} | {ctrl} | {r.rms_deg:.4g} | {r.max_deg:.4g} | {r.tool_rms_mm:.4g} | "
+                     f"{r.tool_max_mm:.4g} | {max(r.peak_torque_nm):.2f} |")
+    return lines
 
 
 def pick_place(out: Path, n: int) -> str:

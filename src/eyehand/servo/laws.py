@@ -112,10 +112,10 @@ def gain_value(gain, v) -> float:
     return float(gain(v)) if callable(gain) else float(gain)
 
 
-def apply_gain(gain, v) -> np.ndarray:
-    """``−λ(v) v`` for the unit-gain velocity ``v = L̂⁺ e`` (ViSP: ``e = -lambda(e1) * e1``)."""
-    v = np.asarray(v, dtype=float)
-    return -gain_value(gain, v) * v
+def apply_gain(gain, v: np.ndarray) -> np.ndarray:
+    """``−λ(v) v`` for the unit-gain velocity ``v = L̂⁺ e``, an ndarray (ViSP:
+    ``e = -lambda(e1) * e1``)."""
+    return v * -(gain(v) if callable(gain) else float(gain))
 
 
 def saturate_velocities(v, v_max) -> np.ndarray:
