@@ -116,16 +116,19 @@ def toolbox_fns():
 def main() -> None:
     ap = argparse.ArgumentParser(description="one servo iteration, eyehand vs machinevision-toolbox")
     ap.add_argument("--repeat", type=int, default=20000)
+    ap.add_argument("--rounds", type=int, default=7,
+                    help="rounds per figure, the best kept; on a loaded machine many short rounds "
+                    "(--rounds 30 --repeat 2000) find the undisturbed slices")
     args = ap.parse_args()
-    n = args.repeat
+    n, rounds = args.repeat, args.rounds
     ibvs_law, pbvs_law, ibvs_step, pbvs_step, reset = eyehand_fns()
-    rows = [("IBVS law (4 points, current L)", best_of(ibvs_law, n), None),
-            ("PBVS law (IPPE_SQUARE + c*_T_c law)", best_of(pbvs_law, n), None)]
+    rows = [("IBVS law (4 points, current L)", best_of(ibvs_law, n, rounds), None),
+            ("PBVS law (IPPE_SQUARE + c*_T_c law)", best_of(pbvs_law, n, rounds), None)]
     peers = toolbox_fns()
     reset()
     if peers is None:
         print("machinevision-toolbox-python is not installed: pip install machinevision-toolbox-python")
-        ib, pb = best_of_alternating([ibvs_step, pbvs_step], [n // 10, n // 10])
+        ib, pb = best_of_alternating([ibvs_step, pbvs_step], [n // 10, n // 10], rounds)
         tb_ib = tb_pb = None
     else:
         ibvs, pbvs = peers
@@ -136,7 +139,7 @@ def main() -> None:
         # convergence; eyehand gets more calls per round because each is shorter.
         k = max(m, n // 10)
         ib, tb_ib, pb, tb_pb = best_of_alternating(
-            [ibvs_step, lambda: ibvs.step(0), pbvs_step, lambda: pbvs.step(0)], [k, m, k, m])
+            [ibvs_step, lambda: ibvs.step(0), pbvs_step, lambda: pbvs.step(0)], [k, m, k, m], rounds)
     rows += [("IBVS full step", ib, tb_ib), ("PBVS full step", pb, tb_pb)]
     print(f"{'iteration (µs per call: wall / process CPU)':44s} {'eyehand':>15s} {'toolbox':>15s} {'ratio (CPU)':>12s}")
     for name, ours, theirs in rows:
