@@ -141,7 +141,8 @@ def test_the_gain_is_evaluated_on_the_velocity_not_the_error():
     _, twists = visp_tutorial(visp_adaptive_gain)
     _, unit_twists = visp_tutorial(lambda e1: 1.0)
     L_pinv_e = -unit_twists[0]
-    c_P = (START[:3, :3] @ np.array([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]]).T).T + START[:3, 3]
+    o_P = np.array([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]])
+    c_P = o_P @ START[:3, :3].T + START[:3, 3]
     e = (c_P[:, :2] / c_P[:, 2:]).ravel() - np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]).ravel() * 0.1 / 0.75
     on_error = -visp_adaptive_gain(e) * L_pinv_e
     first = np.asarray(eyehand_tutorial(adaptive=AdaptiveGain(4.0, 0.4, 30.0), max_iter=1).first_velocity)
