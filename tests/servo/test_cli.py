@@ -42,6 +42,13 @@ def test_visp_tutorial_with_adaptive_gain_and_saturation(capsys):
     assert np.abs(v[:, :3]).max() <= 0.02 + 1e-15 and np.abs(v[:, 3:]).max() <= 0.1 + 1e-15
 
 
+def test_negative_pose_values_need_no_equals_sign(capsys):
+    rc, out, _ = run(capsys, "--start", "-0.04,0.02,0.3,0,0,0", "--gain", "2", "--json")
+    # a pure sideways offset: v = λ (−0.04, 0.02, 0) m, as in test_json_report
+    assert rc == 0
+    np.testing.assert_allclose(json.loads(out)["first_velocity"], [-0.08, 0.04, 0, 0, 0, 0], atol=1e-9)
+
+
 def test_warns_about_180_degrees(capsys):
     rc, out, err = run(capsys, "--start", "0,0,0.3,0,0,180", "--interaction", "mean")
     assert rc == 1 and "warning" in err and "optical axis" in err and "stalled" in out

@@ -9,7 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
+
+# Values such as "-0.05,0,0.3,0,0,0" are poses, not options: argparse only takes a single
+# negative number for a value unless told (it has no public setting for this).
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)")
 
 DEFAULT_START = "0.05,-0.03,0.45,5,-5,20"
 DEFAULT_GOAL = "0,0,0.3,0,0,0"
@@ -72,6 +77,7 @@ def register(subparsers) -> None:
         description="Servo a free-flying camera until it sees the tile as from the goal pose. "
         "Poses are the tile's pose in the camera frame, c_T_o: X,Y,Z in metres, θu in degrees.",
     )
+    sim._negative_number_matcher = _NEGATIVE_VALUE
     sim.add_argument("--law", choices=("ibvs", "pbvs"), default="ibvs")
     sim.add_argument("--interaction", choices=("current", "desired", "mean"), default="current",
                      help="IBVS interaction-matrix estimate (default current)")
