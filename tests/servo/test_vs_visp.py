@@ -10,6 +10,7 @@ Two independent references:
   from ViSP's source (quoted below) and sharing no code with eyehand.
 """
 
+import functools
 import json
 import math
 import pathlib
@@ -125,9 +126,16 @@ def visp_tutorial(gain, v_max=1.0, w_max=math.radians(90)):
     raise AssertionError("the re-implemented tutorial did not converge")
 
 
+@functools.lru_cache(maxsize=None)
+def reimplemented(gain_name):
+    """The re-implemented tutorial, run once per gain for the whole module."""
+    gains = {"adaptive": visp_adaptive_gain, "0.5": lambda e1: 0.5, "1": lambda e1: 1.0}
+    return visp_tutorial(gains[gain_name])
+
+
 def test_reimplemented_visp_tutorial_takes_91_iterations_with_adaptive_gain():
-    n, twists = visp_tutorial(visp_adaptive_gain)
-    n_const, _ = visp_tutorial(lambda e1: 0.5)
+    n, twists = reimplemented("adaptive")
+    n_const, _ = reimplemented("0.5")
     # Independent of the recording, and the same answer as ViSP 3.5.0 gives.
     assert (n, n_const) == (91, 191) == (VISP["adaptive_4_0.4_30"]["iterations"], VISP["constant_0.5"]["iterations"])
     r = eyehand_tutorial(adaptive=AdaptiveGain(4.0, 0.4, 30.0))
@@ -138,8 +146,8 @@ def test_reimplemented_visp_tutorial_takes_91_iterations_with_adaptive_gain():
 def test_the_gain_is_evaluated_on_the_velocity_not_the_error():
     # At the tutorial start ‖e‖∞ = 0.30 and ‖L⁺e‖∞ = 1.03 rad/s: λ = 0.70 on the one,
     # 0.40 on the other (a factor 1.7 in the first twist); ViSP's is λ(‖L⁺e‖∞) L⁺e.
-    _, twists = visp_tutorial(visp_adaptive_gain)
-    _, unit_twists = visp_tutorial(lambda e1: 1.0)
+    _, twists = reimplemented("adaptive")
+    _, unit_twists = reimplemented("1")
     L_pinv_e = -unit_twists[0]
     o_P = np.array([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]])
     c_P = o_P @ START[:3, :3].T + START[:3, 3]
