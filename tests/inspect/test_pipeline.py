@@ -105,3 +105,44 @@ def test_reduced_decode_reports_full_size_corners(tmp_path):
             k = int(np.argmin(np.linalg.norm(centres - gt.corners.mean(axis=0), axis=1)))
             errs.append(np.linalg.norm(r.tiles[k].corners - gt.corners, axis=1).max())
     assert max(errs) < 3.0  # half-size decode: ~1 px there is 2 px here
+
+
+def _frontal_wall(aspect):
+    from eyehand.datasets.synthetic import generate_wall
+
+    return generate_wall(11, aspects=(aspect,), tilt_deg=(0.0, 0.0), roll_deg=(0.0, 0.0), crack_probability=0.6)
+
+
+def _cracked(result):
+    return {(t.row, t.col): t for t in result.tiles if t.crack.length_mm > 0 and not t.partial}
+
+
+def test_unknown_tile_size_is_marked_assumed_and_given_in_tile_sides():
+    wall = _frontal_wall(2.0)
+    r = inspect_image(wall.image)  # no tile size
+    d = r.to_dict()
+    assert d["mm_assumed"] is True
+    t = next(iter(_cracked(r).values()))
+    # Lengths in tile sides are the mm against the assumed side, sqrt(w h) = 100 mm.
+    assert t.to_dict()["crack"]["length_tile_sides"] == pytest.approx(t.crack.length_mm / 100.0)
+    # Rectified at the 2:1 aspect the frontal photo shows: the crack measured in tile
+    # sides matches the measure with the true size given, in the true size's sides. The two
+    # crops are the same face at slightly different pixel grids (the aspect the photo shows
+    # is the true one to the lattice fit's precision), so the skeleton lengths agree to the
+    # few per cent a resampled 1-px skeleton varies by; 5 % allows that.
+    known = inspect_image(wall.image, tile_size_mm=wall.tile_size_mm)
+    assert known.to_dict()["mm_assumed"] is False
+    side = np.sqrt(np.prod(wall.tile_size_mm))
+    for key, tk in _cracked(known).items():
+        if key in _cracked(r):
+            assert _cracked(r)[key].crack.length_mm / 100.0 == pytest.approx(tk.crack.length_mm / side, rel=0.05)
+
+
+def test_a_rectangular_size_given_the_other_way_round_is_turned():
+    wall = _frontal_wall(2.0)
+    w, h = wall.tile_size_mm
+    right = _cracked(inspect_image(wall.image, tile_size_mm=(w, h)))
+    turned = _cracked(inspect_image(wall.image, tile_size_mm=(h, w)))
+    assert right and right.keys() == turned.keys()
+    for key in right:
+        assert turned[key].crack.length_mm == pytest.approx(right[key].crack.length_mm, rel=1e-6)

@@ -71,7 +71,7 @@ def _cmd_run(args) -> int:
             print(f"inspect run: --reference {exc}", file=sys.stderr)
             return EXIT_USAGE
     try:
-        config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm),
+        config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm) if args.tile_size_mm else None,
                                reference=args.reference, detector=args.detector)
     except ValueError as exc:
         print(f"inspect run: {exc}", file=sys.stderr)
@@ -183,8 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--layout", choices=("auto", "wall", "single"), default="auto",
                      help="wall: find the tile grid (error if none); single: the whole image is one tile; "
                           "auto (default): the grid when one is found")
-    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=(100.0, 100.0), metavar=("W", "H"),
-                     help="tile face size for mm measurements (default 100 100)")
+    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=None, metavar=("W", "H"),
+                     help="tile face size for mm measurements (W along the rows; turned if the photo shows it "
+                          "the other way). Without it, mm are against an assumed 100 mm side, marked mm_assumed, "
+                          "and lengths are also given in tile sides")
     run.add_argument("--reference", help="photo of a known-good tile for MSE/PSNR (default: the median tile)")
     run.add_argument("--detector", choices=("classical", "learned"), default="classical")
     run.add_argument("--fail-on-crack", action="store_true", help="exit 1 when any tile is to be replaced")

@@ -37,7 +37,10 @@ class InspectConfig:
     """
 
     layout: str = "auto"
-    tile_size_mm: tuple[float, float] = (100.0, 100.0)
+    #: The tile face (W along the lattice's rows, H down its columns). None: unknown, so
+    #: millimetres are reported against an assumed 100 mm tile side (``mm_assumed``) at the
+    #: aspect the photo shows, and lengths also as fractions of the tile side.
+    tile_size_mm: tuple[float, float] | None = None
     detector: str = "classical"
     min_crack_length_mm: float = 8.0
     psnr_threshold_db: float | None = None
@@ -47,10 +50,15 @@ class InspectConfig:
     def __post_init__(self):
         if self.layout not in LAYOUTS:
             raise ValueError(f"layout must be one of {LAYOUTS}, got {self.layout!r}")
-        w, h = self.tile_size_mm
-        if not (w > 0 and h > 0):
-            raise ValueError(f"tile_size_mm must be positive, got {self.tile_size_mm}")
-        object.__setattr__(self, "tile_size_mm", (float(w), float(h)))
+        if self.tile_size_mm is not None:
+            w, h = self.tile_size_mm
+            if not (w > 0 and h > 0):
+                raise ValueError(f"tile_size_mm must be positive, got {self.tile_size_mm}")
+            object.__setattr__(self, "tile_size_mm", (float(w), float(h)))
+
+    @property
+    def mm_assumed(self) -> bool:
+        return self.tile_size_mm is None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -100,6 +108,30 @@ def _paste_back(mask_full: np.ndarray, m: np.ndarray, image_from_crop: np.ndarra
 def _reference_tile(path: str, size: tuple[int, int]) -> np.ndarray:
     ref = load_image(path, as_gray=True)
     return cv2.resize(ref, size, interpolation=cv2.INTER_AREA)
+
+
+ASSUMED_SIDE_MM = 100.0
+
+
+def _tile_size(config: InspectConfig, faces: list) -> tuple[float, float]:
+    """The face size in mm to rectify and measure at.
+
+    Given: as given, turned to portrait if the photo's faces are clearly taller than wide
+    while the size is landscape (or the reverse). Unknown: an assumed 100 mm side (their
+    geometric mean) at the faces' median image aspect, which is their true aspect in a
+    frontal photo.
+    """
+    widths = [0.5 * (np.linalg.norm(c[1] - c[0]) + np.linalg.norm(c[2] - c[3])) for c in faces]
+    heights = [0.5 * (np.linalg.norm(c[3] - c[0]) + np.linalg.norm(c[2] - c[1])) for c in faces]
+    aspect = float(np.median(widths) / max(np.median(heights), 1e-9))
+    if config.tile_size_mm is None:
+        a = float(np.clip(aspect, 0.2, 5.0))
+        return ASSUMED_SIDE_MM * np.sqrt(a), ASSUMED_SIDE_MM / np.sqrt(a)
+    tw, th = config.tile_size_mm
+    # Turn the given size when the inverse aspect is closer (by log ratio) to what shows.
+    if abs(np.log(aspect * tw / th)) < abs(np.log(aspect * th / tw)):
+        return th, tw
+    return tw, th
 
 
 def _decide(stats: CrackStats, p: float | None, config: InspectConfig) -> tuple[str, tuple[str, ...]]:
@@ -167,7 +199,7 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         layout = "single"
         corners_list = [(0, 0, np.array([[-0.5, -0.5], [Ww - 0.5, -0.5], [Ww - 0.5, Hh - 0.5], [-0.5, Hh - 0.5]]), False)]
 
-    tw, th = config.tile_size_mm
+    tw, th = _tile_size(config, [c[2] for c in corners_list if not c[3]] or [c[2] for c in corners_list])
     params = CrackDetectorParams()
     crops = []
     for row, col, corners, partial in corners_list:
@@ -220,7 +252,7 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
             TileResult(
                 row=row, col=col, corners=(corners + 0.5) * scale - 0.5, partial=partial,
                 decision=decision, crack=stats, mse=e, psnr=p, score_max=float(score.max()),
-                px_per_mm=ppm * scale, reasons=reasons,
+                px_per_mm=ppm * scale, reasons=reasons, side_mm=float(np.sqrt(tw * th)),
             )
         )
     grid_info = {
@@ -232,7 +264,7 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
                          grout_half_lattice=list(grid.grout_half))
     return ImageResult(
         path=path, status="ok", layout=layout, layout_note=note, grid=grid_info, tiles=tuple(tiles),
-        image_size=full_size, seconds=time.perf_counter() - t0, crack_mask=mask_full,
+        image_size=full_size, seconds=time.perf_counter() - t0, crack_mask=mask_full, mm_assumed=config.mm_assumed,
     )
 
 

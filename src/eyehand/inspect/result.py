@@ -29,6 +29,7 @@ class TileResult:
     score_max: float
     px_per_mm: float
     reasons: tuple[str, ...] = ()
+    side_mm: float = 100.0  # geometric-mean side of the face the millimetres refer to
 
     def to_dict(self) -> dict:
         return {
@@ -38,7 +39,7 @@ class TileResult:
             "partial": self.partial,
             "decision": self.decision,
             "reasons": list(self.reasons),
-            "crack": self.crack.to_dict(),
+            "crack": {**self.crack.to_dict(), "length_tile_sides": float(self.crack.length_mm / self.side_mm)},
             "mse": _finite_or_none(self.mse),
             "psnr": None if self.psnr is None else (float(self.psnr) if np.isfinite(self.psnr) else "inf"),
             "score_max": float(self.score_max),
@@ -60,6 +61,7 @@ class ImageResult:
     tiles: tuple[TileResult, ...] = ()
     image_size: tuple[int, int] | None = None
     seconds: float | None = None
+    mm_assumed: bool = False  # millimetres against an assumed 100 mm tile side (no size given)
     crack_mask: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
@@ -75,6 +77,7 @@ class ImageResult:
             "layout_note": self.layout_note,
             "image_size": None if self.image_size is None else list(self.image_size),
             "grid": self.grid,
+            "mm_assumed": self.mm_assumed,
             "summary": {
                 "tiles": len(self.tiles),
                 "partial": sum(t.partial for t in self.tiles),
