@@ -522,12 +522,20 @@ def _shifted(grid: Grid, x0: int, y0: int, shape) -> Grid:
 def _find_whole(gray: np.ndarray, max_side: int) -> Grid:
     Himg, Wimg = gray.shape
     try:
-        return _plausible(_fit(gray, _coarse(gray, max_side), Wimg, Himg))
+        return _attempt(gray, max_side, False, Wimg, Himg)
     except GridNotFound as first:
         try:
-            return _plausible(_fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg))
+            return _attempt(gray, max_side, True, Wimg, Himg)
         except GridNotFound:
             raise first from None
+
+
+def _attempt(gray, max_side, ridges, Wimg, Himg) -> Grid:
+    try:
+        return _plausible(_fit(gray, _coarse(gray, max_side, ridges=ridges), Wimg, Himg))
+    except (np.linalg.LinAlgError, cv2.error) as exc:
+        # A degenerate lattice hypothesis (lines through one point, a singular homography).
+        raise GridNotFound(f"grout lines do not form a lattice ({type(exc).__name__})") from None
 
 
 #: Plausibility limits of a fitted lattice. Measured on generated walls and real tile photos
