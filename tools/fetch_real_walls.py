@@ -5,7 +5,7 @@
 Reads ``bench/real_walls/manifest.json`` (one entry per photo: stem, file, repo, commit, path,
 sha256, ...) and writes ``DIR/images/<file>`` and ``DIR/truth/<stem>.json``. Each photo comes
 from a local mirror of its repository when ``--mirror`` is given (``MIRROR/<owner>+<name>/repo``,
-a bare git directory read with ``git show COMMIT:PATH``), else from
+a bare git directory, or a checkout holding ``.git``, read with ``git show COMMIT:PATH``), else from
 ``https://raw.githubusercontent.com/<repo>/<commit>/<path>``. Every photo's bytes must match the
 manifest's sha256. ``--list`` prints ``repo@commit:path sha256`` lines and fetches nothing.
 
@@ -48,9 +48,11 @@ def load_manifest(path: Path) -> list[dict]:
 
 
 def from_mirror(mirror: Path, entry: dict) -> bytes:
-    git_dir = mirror / entry["repo"].replace("/", "+", 1) / "repo"
-    if not git_dir.is_dir():
-        raise FetchError(f"no mirror of {entry['repo']} at {git_dir}")
+    base = mirror / entry["repo"].replace("/", "+", 1) / "repo"
+    # A snapshot is either a bare git directory or a checkout with .git inside it.
+    git_dir = next((d for d in (base, base / ".git") if (d / "objects").is_dir()), None)
+    if git_dir is None:
+        raise FetchError(f"no mirror of {entry['repo']} at {base}")
     if shutil.which("git") is None:
         raise FetchError("git is not installed, needed to read the mirror")
     res = subprocess.run(["git", f"--git-dir={git_dir}", "show", f"{entry['commit']}:{entry['path']}"],

@@ -95,3 +95,14 @@ def test_committed_manifest_matches_truth_files():
         truth = json.loads((ROOT / "bench" / "real_walls" / "truth" / f"{e['stem']}.json").read_text())
         assert truth["image"] == e["file"] and truth["source"]["commit"] == e["commit"]
         assert len(e["sha256"]) == 64 and len(e["commit"]) == 40
+
+
+def test_mirror_may_be_a_checkout_with_dot_git(bench, tmp_path):
+    # Snapshots arrive either as a bare git dir or as a checkout whose history is in .git.
+    repo = bench["mirror"] / "owner+walls" / "repo"
+    repo.rename(tmp_path / "bare")
+    repo.mkdir()
+    (tmp_path / "bare").rename(repo / ".git")
+    out = tmp_path / "out"
+    rc = _tool().main(["--out", str(out), "--mirror", str(bench["mirror"]), "--manifest", str(bench["manifest"])])
+    assert rc == 0 and (out / "images" / "walls_one.jpg").read_bytes() == bench["photo"]
