@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from eyehand.inspect import inspect_image
-from eyehand.inspect.grid import MAX_MEDIAN_SCATTER, MIN_MEDIAN_EVIDENCE, GridNotFound, find_grid, straight_line_directions
+from eyehand.inspect.grid import MAX_MEDIAN_SCATTER, MIN_MEDIAN_EVIDENCE, GridNotFound, find_grid, straight_lines_through
 
 SIZE, PITCH = 600, 100
 
@@ -55,7 +55,7 @@ def test_crossing_edges_without_a_lattice_are_no_grid_never_replace():
     img = _canvas()
     cv2.line(img, (300, 0), (300, SIZE - 1), 60, 6)
     cv2.line(img, (0, 280), (SIZE - 1, 280), 60, 6)
-    assert straight_line_directions(img) == 2
+    assert straight_lines_through(img) == 2
     r = inspect_image(img)
     assert r.status == "no_grid" and r.tiles == () and r.replace_count == 0
     assert "not inspected as one tile" in r.layout_note
@@ -67,6 +67,6 @@ def test_a_face_with_a_crack_is_still_one_tile():
     img = _canvas()
     pts = np.array([[150 + 40 * np.sin(t / 30), t] for t in range(100, 500, 5)], np.int32)
     cv2.polylines(img, [pts], False, 70, 3)
-    assert straight_line_directions(img) == 0
+    assert straight_lines_through(img) == 0
     r = inspect_image(img)
     assert r.status == "ok" and r.layout == "single" and len(r.tiles) == 1

@@ -762,15 +762,16 @@ def _grid(fit, sign, Wimg, Himg, bond=None) -> Grid:
     )
 
 
-def straight_line_directions(gray: np.ndarray, *, min_length: float = 0.5, border: float = 0.08, max_side: int = 512) -> int:
-    """In how many directions (0, 1 or 2) long straight edges run through the photo's interior.
+def straight_lines_through(gray: np.ndarray, *, min_length: float = 0.3, border: float = 0.08, max_side: int = 512) -> int:
+    """How many distinct long straight lines run through the photo's interior.
 
-    A close-up of one tile face shows none, or one (grinding streaks, a glaze's ripple); a
-    crack meanders and the face's own edges lie along the border. Two directions at least
-    25° apart mean a lattice, a frame or furniture: more than one face. Segments of at least
-    ``min_length`` × the short image side (probabilistic Hough on the gradient-based Canny
-    edges of a ``max_side`` reduction) whose midpoints lie more than ``border`` × the short
-    side inside the frame are counted.
+    A close-up of one tile face shows at most one (a fairly straight crack, whose two edges
+    are one line here; the face's own edges lie along the border). Two or more, parallel
+    and apart or crossing, mean grout, a second tile, a frame or furniture: more than one
+    face. Segments of at least ``min_length`` × the short image side (probabilistic Hough on
+    the gradient-based Canny edges of a ``max_side`` reduction) whose midpoints lie more than
+    ``border`` × the short side inside the frame count; segments within 6° and 4 % of the
+    short side of each other are one line.
     """
     H, W = gray.shape
     f = min(1.0, max_side / max(H, W))
@@ -778,7 +779,7 @@ def straight_line_directions(gray: np.ndarray, *, min_length: float = 0.5, borde
     edges, _, _ = _edge_map(small)
     h, w = small.shape
     side = min(h, w)
-    segs = cv2.HoughLinesP(edges, 1, np.pi / 360, threshold=int(0.25 * side), minLineLength=min_length * side,
+    segs = cv2.HoughLinesP(edges, 1, np.pi / 360, threshold=int(0.2 * side), minLineLength=min_length * side,
                            maxLineGap=max(2, int(0.02 * side)))
     if segs is None:
         return 0
@@ -786,8 +787,17 @@ def straight_line_directions(gray: np.ndarray, *, min_length: float = 0.5, borde
     mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     m = border * side
     inner = (mx > m) & (mx < w - 1 - m) & (my > m) & (my < h - 1 - m)
-    if not inner.any():
-        return 0
-    angle = np.degrees(np.arctan2(y1 - y0, x1 - x0)[inner]) % 180
-    diff = np.abs((angle[:, None] - angle[None, :] + 90) % 180 - 90)
-    return 2 if diff.max() >= 25 else 1
+    lines = []  # (angle rad in [0, pi), signed distance of the line from the image centre)
+    for a, b, c, d in zip(x0[inner], y0[inner], x1[inner], y1[inner]):
+        t = np.arctan2(d - b, c - a) % np.pi
+        n = np.array([-np.sin(t), np.cos(t)])
+        lines.append((t, float(n @ (np.array([a, b]) - [w / 2, h / 2]))))
+    distinct = []
+    for t, r in lines:
+        for t2, r2 in distinct:
+            dt = abs((t - t2 + np.pi / 2) % np.pi - np.pi / 2)
+            if dt < np.radians(6) and abs(r - r2 if abs(t - t2) < np.pi / 2 else r + r2) < 0.04 * side:
+                break
+        else:
+            distinct.append((t, r))
+    return len(distinct)

@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image
 
 from eyehand.inspect.cracks import CrackDetectorParams, _score_and_darkness, crack_mask, crack_score_map
-from eyehand.inspect.grid import Grid, GridNotFound, find_grid, straight_line_directions
+from eyehand.inspect.grid import Grid, GridNotFound, find_grid, straight_lines_through
 from eyehand.inspect.quantify import CrackStats, quantify
 from eyehand.inspect.result import ImageResult, TileResult
 from eyehand.vision.color import to_gray
@@ -163,7 +163,7 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         ``status`` is ``"error"`` (with the reason) when no tile grid is found under
         ``layout="wall"`` or the image is too small to inspect. Under ``layout="auto"`` a
         photo with no plausible lattice is inspected as one tile only when it looks like
-        one tile face (no long straight edge runs through its interior); otherwise its status is
+        one tile face (at most one long straight line runs through it); otherwise its status is
         ``"no_grid"``, with the reason in ``layout_note`` and no tiles, so no ``replace``.
     """
     t0 = time.perf_counter()
@@ -182,7 +182,7 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         except GridNotFound as exc:
             if config.layout == "wall":
                 return ImageResult(path, "error", f"no tile grid found ({exc})", layout="wall", image_size=full_size)
-            if straight_line_directions(gray) >= 1:
+            if straight_lines_through(gray) >= 2:
                 # Long straight edges run through the photo, yet they form no plausible
                 # lattice: it is not one tile face, and judging it as one would read grout
                 # (or a frame, a joint) as cracks.
