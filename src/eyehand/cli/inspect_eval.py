@@ -14,6 +14,7 @@ from tqdm import tqdm
 from eyehand.datasets.eval_report import make_gallery, write_report
 from eyehand.datasets.evaluate import DETECTORS, ENGINES, EvalConfig, run_eval, summarize
 from eyehand.datasets.folder import SPLITS, DatasetError, load_folder_dataset
+from eyehand.cli import inspect_lattice_eval
 
 #: The shared sets the learned detector was trained on (dev split only).
 TRAINING_SETS = ("crackforest", "masonry_dais", "magnetic_tile")
@@ -22,14 +23,17 @@ TRAINING_SETS = ("crackforest", "masonry_dais", "magnetic_tile")
 def add_command(subparsers) -> None:
     """Add ``eval`` to the ``inspect`` sub-parsers."""
     p = subparsers.add_parser(
-        "eval", help="evaluate a crack detector on a folder of images/ and masks/",
+        "eval", help="evaluate a crack detector on images/ + masks/, or inspect on truth/ lattices",
         description="Evaluate a crack detector on DATASET_DIR (images/ + masks/ paired by "
-                    "stem, optional labels.csv). Streams results.jsonl (rerun resumes), "
-                    "writes summary.json and index.html into --out.")
+                    "stem, optional labels.csv), or, when DATASET_DIR has truth/*.json "
+                    "lattice annotations, inspect's lattice and decisions on its photos. "
+                    "Streams results.jsonl (rerun resumes), writes summary.json and "
+                    "index.html into --out.")
     p.add_argument("dataset_dir", type=Path, metavar="DATASET_DIR")
     p.add_argument("--tolerance", type=float, default=2.0, help="pixel tolerance τ (default 2)")
-    p.add_argument("--detector", choices=DETECTORS, default="learned",
-                   help="crack detector (default learned)")
+    p.add_argument("--detector", choices=DETECTORS, default=None,
+                   help="crack detector (default learned; classical, as inspect run, for a "
+                        "folder with truth/)")
     p.add_argument("--threshold", type=float, default=0.5,
                    help="operating point on the score map and image score (default 0.5)")
     p.add_argument("--split", choices=SPLITS, default="all",
@@ -46,6 +50,7 @@ def add_command(subparsers) -> None:
     p.add_argument("--no-gallery", action="store_true",
                    help="skip the worst-case overlays (they copy dataset pixels)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    inspect_lattice_eval.add_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -82,6 +87,9 @@ def _headline(summary: dict, index: Path) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if (args.dataset_dir / "truth").is_dir():  # annotated lattices, not images/ + masks/
+        return inspect_lattice_eval.run(args)
+    args.detector = args.detector or "learned"
     if args.workers < 1:
         return _usage(f"--workers must be >= 1, got {args.workers}")
     if args.limit is not None and args.limit < 1:

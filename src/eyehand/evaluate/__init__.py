@@ -1,0 +1,1 @@
+"""Evaluation above inspection: metrics, runners and reports (see docs/eval.md)."""
