@@ -68,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
         dataset = load_lattice_dataset(args.dataset_dir, split=args.split, manifest=args.manifest)
     except (LatticeDatasetError, ValueError) as exc:
         return _usage(str(exc))
+    if not dataset.photos:
+        return _usage("; ".join(f"{f}: {p}" for f, p in dataset.problems[:3]))
     out = args.out or Path("runs") / "eval" / Path(dataset.root).name
     n_total = min(len(dataset.photos), args.limit or len(dataset.photos))
     rows, resumed = [], 0
