@@ -77,6 +77,14 @@ def test_no_grid_predicts_nothing_and_replaces_nothing():
     assert s.layout is None and s.n_pred == 0 and s.labels["cracked"] == [1, 0] and not s.false_lattice
 
 
+def test_single_tile_replace_on_a_no_tiles_photo_is_reported():
+    # No truth cell to count it against, but a replace decision on no tile all the same.
+    truth = parse_truth({"blocks": [], "tags": ["no_tiles"]})
+    s = score_photo(truth, {"status": "ok", "layout": "single", "tiles": [_tile(_square(0, 0, 300, 200), "replace")]})
+    assert not s.false_lattice and s.n_unmatched_replace == 1
+    assert summarize_scores([s])["decisions"]["unmatched_replace"] == 1
+
+
 def test_lattice_on_a_no_tiles_photo_is_false():
     truth = parse_truth({"blocks": [], "tags": ["no_tiles"]})
     s = score_photo(truth, _wall(_perfect()))

@@ -123,7 +123,8 @@ class PhotoScore:
     n_pred_counted: int  # not partial, centre outside ignore polygons and ambiguous cells
     n_pred_counted_matched: int
     n_shifted: int  # matches found only with a cyclic shift of the corner order
-    n_unmatched_replace: int  # counted predicted tiles matching no truth, decided replace
+    n_unmatched_replace: int  # replace decisions on no truth cell: counted unmatched tiles, or
+    # the single tile of a photo without truth cells
     false_lattice: bool
     labels: dict = field(default_factory=dict)
     error: str | None = None
@@ -190,13 +191,16 @@ def score_photo(truth: WallTruth, prediction: dict, stem: str = "",
         labels[c.label][0] += 1
         labels[c.label][1] += decision_of_truth.get(j) == "replace"
     n_counted_matched = sum(i in matched_pred for i in counted)
+    n_unmatched_replace = sum(i not in matched_pred and lattice[i]["decision"] == "replace" for i in counted)
+    if layout == "single" and not scored:  # a whole photo of no tile marked replace
+        n_unmatched_replace = int(tiles[0]["decision"] == "replace")
     false_lattice = layout == "wall" and (is_no_tiles(truth) or n_counted_matched < 0.5 * len(counted))
     return PhotoScore(
         stem=stem, tags=tuple(truth.tags), status=str(prediction.get("status")), layout=layout,
         n_truth=len(scored), n_truth_matched=len(m.pairs), n_pred=len(lattice),
         n_pred_counted=len(counted), n_pred_counted_matched=n_counted_matched,
         n_shifted=sum(s != 0 for s in m.shift),
-        n_unmatched_replace=sum(i not in matched_pred and lattice[i]["decision"] == "replace" for i in counted),
+        n_unmatched_replace=n_unmatched_replace,
         false_lattice=bool(false_lattice), labels=labels, error=prediction.get("error"),
         pairs=m.pairs, counted=tuple(counted),
     )

@@ -161,7 +161,7 @@ def headline(summary: dict) -> list[tuple[str, str]]:
         ("false replace among sound tiles", f"{_fmt(dec['false_replace_rate'])} ({c['sound']['replace']} of "
                                             f"{c['sound']['n']})"),
         ("occluded tiles replaced", f"{c['occluded']['replace']} of {c['occluded']['n']}"),
-        ("unmatched predicted tiles replaced", str(dec["unmatched_replace"])),
+        ("replace decisions on no truth tile", str(dec["unmatched_replace"])),
         ("photos with a false lattice", f"{summary['n_false_lattice']}"
          + (f" ({', '.join(summary['false_lattice_photos'])})" if summary["false_lattice_photos"] else "")),
     ]
@@ -212,10 +212,9 @@ def write_index(summary: dict, out_dir, gallery: dict[str, dict] | None = None) 
         thumb = f"<a href='{e(g['image'])}'><img src='{e(g['thumb'])}' width={THUMB_SIDE // 2}></a>" if g else ""
         parts.append(f"<tr><td>{thumb}</td>" + "".join(f"<td>{e(c)}</td>" for c in photo_cells(p)) + "</tr>")
     parts.append("</table>")
-    for key, title in (("not_scored", "Not scored"), ):
-        if summary[key]:
-            parts.append(f"<h2>{title}</h2><ul>" + "".join(f"<li>{e(x['stem'])}: {e(x['problem'])}</li>"
-                                                            for x in summary[key]) + "</ul>")
+    if summary["not_scored"]:
+        parts.append("<h2>Not scored</h2><ul>" + "".join(f"<li>{e(x['stem'])}: {e(x['problem'])}</li>"
+                                                        for x in summary["not_scored"]) + "</ul>")
     if summary["dataset"]["problems"]:
         parts.append("<h2>Skipped files</h2><ul>" + "".join(
             f"<li>{e(x['file'])}: {e(x['problem'])}</li>" for x in summary["dataset"]["problems"]) + "</ul>")
