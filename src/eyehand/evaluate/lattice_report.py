@@ -31,7 +31,7 @@ MATCHED, UNMATCHED = (255, 96, 0), (255, 0, 255)
 
 
 def _poly(img, pts, colour, thickness):
-    cv2.polylines(img, [np.round(pts).astype(np.int32)], True, colour, thickness, cv2.LINE_AA)
+    cv2.polylines(img, [np.round(pts).astype(np.int32)], True, colour, thickness)
 
 
 def draw_photo(image: np.ndarray, truth, row: dict) -> np.ndarray:
