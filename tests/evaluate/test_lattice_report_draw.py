@@ -43,5 +43,5 @@ def test_markdown_tables_have_one_line_per_photo():
     summary = {**summarize_scores([score_photo(truth, row["prediction"], "p")]),
                "photos": [photo_row(row)], "not_scored": [], "dataset": {"problems": []}, "n_evaluated": 1}
     md = markdown_tables(summary)
-    assert "| p |  | no_grid | 1 | 0 | 0 | 0 | 0 | 0/1 | 0/0 | 0/0 |  |" in md
+    assert "| p |  | no_grid | 1 | 0 | 0 | 0 | 0 | 0/1 | 0/0 | 0/0 | 0 |  |" in md
     assert "cracked-tile recall | 0.000 (0 of 1)" in md

@@ -172,13 +172,13 @@ def _pair(v) -> str:
 
 
 PHOTO_COLUMNS = ("photo", "tags", "layout", "truth", "matched", "predicted", "counted", "counted matched",
-                 "cracked repl.", "broken repl.", "sound repl.", "false lattice")
+                 "cracked repl.", "broken repl.", "sound repl.", "repl. on no truth", "false lattice")
 
 
 def photo_cells(p: dict) -> list[str]:
     return [p["stem"], " ".join(p["tags"]), p["layout"] or p["status"], str(p["truth"]), str(p["matched"]),
             str(p["predicted"]), str(p["counted"]), str(p["counted_matched"]), _pair(p["cracked"]),
-            _pair(p["broken"]), _pair(p["sound"]), "yes" if p["false_lattice"] else ""]
+            _pair(p["broken"]), _pair(p["sound"]), str(p["unmatched_replace"]), "yes" if p["false_lattice"] else ""]
 
 
 def tag_cells(tag: str, s: dict) -> list[str]:
