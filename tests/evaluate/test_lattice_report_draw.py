@@ -23,8 +23,8 @@ def test_matched_tile_blue_replace_crossed_truth_red():
     face = [[23, 23], [117, 23], [117, 117], [23, 117]]
     truth, row = _row({"status": "ok", "layout": "wall",
                        "tiles": [{"corners": face, "partial": False, "decision": "replace"}]})
-    out = draw_photo(np.full((160, 200), 128, np.uint8), truth, row)
-    assert out.shape == (160, 200, 3)
+    out = draw_photo(np.full((800, 1000), 128, np.uint8), truth, row)  # drawn at its own size
+    assert out.shape == (800, 1000, 3)
     assert _has(out, MATCHED) and not _has(out, UNMATCHED) and _has(out, TRUTH_COLOURS["cracked"])
     # The cross: the tile's centre lies on both diagonals.
     assert tuple(out[70, 70]) == MATCHED
@@ -35,7 +35,8 @@ def test_single_tile_replace_crosses_the_photo_in_magenta():
     truth, row = _row({"status": "ok", "layout": "single",
                        "tiles": [{"corners": whole, "partial": False, "decision": "replace"}]})
     out = draw_photo(np.full((160, 200, 3), 128, np.uint8), truth, row)
-    assert tuple(out[159, 199]) == UNMATCHED  # the diagonal ends in the corner
+    assert out.shape == (640, 800, 3)  # small photos are drawn at 800 px long
+    assert tuple(out[639, 799]) == UNMATCHED  # the diagonal ends in the corner
 
 
 def test_markdown_tables_have_one_line_per_photo():

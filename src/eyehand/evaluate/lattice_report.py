@@ -34,45 +34,49 @@ def _poly(img, pts, colour, thickness):
     cv2.polylines(img, [np.round(pts).astype(np.int32)], True, colour, thickness)
 
 
-def draw_photo(image: np.ndarray, truth, row: dict) -> np.ndarray:
-    """The photo at most :data:`GALLERY_SIDE` px long with truth and prediction drawn.
+def _draw_prediction(out, row: dict, sc, t1: int) -> None:
+    pred, score = row.get("prediction") or {}, row.get("score") or {}
+    matched = {p for p, _ in score.get("pairs", [])}
+    tiles = pred.get("tiles") or []
+    if score.get("layout") == "wall":
+        for i, t in enumerate(tiles):
+            c = np.round(sc(t["corners"])).astype(int)
+            colour = MATCHED if i in matched else UNMATCHED
+            _poly(out, c, colour, t1 if t.get("partial") else 2 * t1)
+            if t["decision"] == "replace":
+                cv2.line(out, tuple(c[0]), tuple(c[2]), colour, 2 * t1)
+                cv2.line(out, tuple(c[1]), tuple(c[3]), colour, 2 * t1)
+    elif score.get("layout") == "single" and tiles and tiles[0]["decision"] == "replace":
+        h, w = out.shape[:2]
+        cv2.line(out, (0, 0), (w - 1, h - 1), UNMATCHED, 3 * t1)
+        cv2.line(out, (w - 1, 0), (0, h - 1), UNMATCHED, 3 * t1)
 
-    Truth cells thin (green sound, red cracked, orange broken, yellow occluded, grey
-    ambiguous), ignore polygons grey; predicted tiles thicker, blue when matched, magenta
-    when not, partial ones dashed-thin; a ``replace`` decision crosses its tile (the whole
-    photo for a single-tile analysis).
+
+def draw_photo(image: np.ndarray, truth, row: dict) -> np.ndarray:
+    """The photo scaled to a long side between 800 and :data:`GALLERY_SIDE` px, annotated.
+
+    Predicted tiles thick, blue when matched, magenta when not, thin when partial; a
+    ``replace`` decision crosses its tile (the whole photo for a single-tile analysis). On
+    top, truth cells thin (green sound, red cracked, orange broken, yellow occluded, grey
+    ambiguous) and ignore polygons grey.
     """
     base = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
-    f = min(1.0, GALLERY_SIDE / max(base.shape[:2]))
-    out = cv2.resize(base, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else base.copy()
+    long_side = max(base.shape[:2])
+    f = min(GALLERY_SIDE, max(800, long_side)) / long_side
+    out = cv2.resize(base, None, fx=f, fy=f, interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
     out = (0.75 * out).astype(np.uint8)
 
     def sc(p):
         return (np.asarray(p, float) + 0.5) * f - 0.5
 
     t1 = max(1, int(round(1.5 * max(out.shape[:2]) / 1000)))
+    _draw_prediction(out, row, sc, t1)
     for poly in truth.ignore:
         _poly(out, sc(poly), (128, 128, 128), t1)
     for cell in truth.cells():
         _poly(out, sc(cell.corners), TRUTH_COLOURS[cell.label], t1)
     pred = row.get("prediction") or {}
-    score = row.get("score") or {}
-    matched = {p for p, _ in score.get("pairs", [])}
-    layout = score.get("layout")
-    tiles = pred.get("tiles") or []
-    if layout == "wall":
-        for i, t in enumerate(tiles):
-            c = sc(t["corners"])
-            colour = MATCHED if i in matched else UNMATCHED
-            _poly(out, c, colour, t1 if t.get("partial") else 2 * t1)
-            if t["decision"] == "replace":
-                cv2.line(out, tuple(np.round(c[0]).astype(int)), tuple(np.round(c[2]).astype(int)), colour, 2 * t1)
-                cv2.line(out, tuple(np.round(c[1]).astype(int)), tuple(np.round(c[3]).astype(int)), colour, 2 * t1)
-    elif layout == "single" and tiles and tiles[0]["decision"] == "replace":
-        h, w = out.shape[:2]
-        cv2.line(out, (0, 0), (w - 1, h - 1), UNMATCHED, 3 * t1)
-        cv2.line(out, (w - 1, 0), (0, h - 1), UNMATCHED, 3 * t1)
-    label = f"{row['stem']}: {layout or pred.get('status')}"
+    label = f"{row['stem']}: {(row.get('score') or {}).get('layout') or pred.get('status')}"
     cv2.putText(out, label, (8, 12 + 12 * t1), cv2.FONT_HERSHEY_SIMPLEX, 0.5 * t1, (255, 255, 255), t1, cv2.LINE_AA)
     return out
 
