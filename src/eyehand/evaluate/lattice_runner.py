@@ -4,7 +4,7 @@ A *lattice folder* holds ``truth/<stem>.json`` annotations
 (:mod:`eyehand.datasets.lattice_truth`); each names its photo, looked up as an absolute
 path, then in ``images/``, beside ``truth/`` and inside ``truth/``. :func:`run_lattice_eval`
 streams one row per photo into ``results.jsonl`` as it finishes; a rerun with the same
-inspection configuration and the same ``eyehand.inspect`` source code resumes the rows
+inspection configuration and the same ``eyehand.inspect`` and ``eyehand.vision`` source resumes the rows
 already there and re-scores their stored predictions against the current annotations, so
 corrected annotations never need the photos inspected again.
 """
@@ -51,9 +51,6 @@ class LatticeDataset:
     photos: tuple[Photo, ...]
     problems: tuple[tuple[str, str], ...]  # (file, what is wrong)
     split_source: str  # the manifest's path, or "split_of(stem)"
-
-    def truth(self, stem: str) -> WallTruth:
-        return load_truth(next(p.truth_path for p in self.photos if p.stem == stem))
 
 
 def is_lattice_folder(root) -> bool:
@@ -131,13 +128,16 @@ def load_lattice_dataset(root, *, split: str = "all", manifest=None) -> LatticeD
 
 
 def inspect_code_id() -> str:
-    """SHA-1 (12 hex) over the source files of ``eyehand.inspect``: rows of other code never resume."""
-    import eyehand.inspect as pkg
+    """SHA-1 (12 hex) over the source files of ``eyehand.inspect`` and ``eyehand.vision``, so
+    rows computed by other code (a new grid finder) never resume."""
+    import eyehand.inspect
+    import eyehand.vision
 
     digest = hashlib.sha1()
-    for path in sorted(Path(pkg.__file__).parent.glob("*.py")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+    for pkg in (eyehand.inspect, eyehand.vision):
+        for path in sorted(Path(pkg.__file__).parent.glob("*.py")):
+            digest.update(f"{pkg.__name__}/{path.name}".encode())
+            digest.update(path.read_bytes())
     return digest.hexdigest()[:12]
 
 
