@@ -126,3 +126,16 @@ def test_cli_usage_errors_name_the_problem(tmp_path, capsys):
     assert "--engine dask" in capsys.readouterr().err
     assert main(["eval", str(tmp_path), "--match-tolerance", "0.6"]) == 2
     assert "below 0.5" in capsys.readouterr().err
+
+
+FIXTURES = Path(__file__).resolve().parents[1] / "data" / "real_walls"
+
+
+@pytest.mark.skipif(not (FIXTURES / "truth").is_dir(), reason="no real-photo fixtures in tests/data/real_walls")
+def test_real_photo_fixtures_are_all_scored(tmp_path, capsys):
+    from eyehand.datasets.lattice_truth import load_truth
+
+    truths = [load_truth(p) for p in sorted((FIXTURES / "truth").glob("*.json")) if p.stem != "manifest"]
+    code, s = _eval(capsys, FIXTURES, "--out", tmp_path / "run", "--no-gallery")
+    assert code == 0 and s["n_evaluated"] == len(truths) and not s["dataset"]["problems"]
+    assert s["lattice"]["truth_cells"] == sum(c.label != "ambiguous" for t in truths for c in t.cells())
