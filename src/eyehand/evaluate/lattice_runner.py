@@ -29,6 +29,7 @@ from eyehand.inspect.pipeline import InspectConfig, inspect_path
 
 RESULTS_FILE = "results.jsonl"
 MANIFEST_FILE = "manifest.json"
+SIZE_SLACK_PX = 8
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".webp", ".bmp", ".tif", ".tiff")
 
 
@@ -161,7 +162,9 @@ def compact_prediction(result: dict) -> dict:
 def size_problem(truth: WallTruth, prediction: dict) -> str | None:
     """A mismatch between the annotated and the inspected photo size (e.g. EXIF rotation)."""
     got = prediction.get("image_size")
-    if truth.image_size and got and tuple(got) != tuple(truth.image_size):
+    # inspect decodes large JPEGs at 1/2 .. 1/8 scale and reports the size times the factor,
+    # which rounds a side up by less than the factor (at most 8).
+    if truth.image_size and got and any(abs(a - b) >= SIZE_SLACK_PX for a, b in zip(got, truth.image_size)):
         return (f"annotation is for a {truth.image_size[0]}x{truth.image_size[1]} photo, "
                 f"the photo is {got[0]}x{got[1]}")
     return None
