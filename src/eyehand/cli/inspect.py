@@ -3,7 +3,8 @@
 Also reachable as ``python -m eyehand.inspect``.
 
 Exit codes of ``inspect run``: 0 done, 1 cracks found with ``--fail-on-crack``,
-2 usage error, 3 some inputs failed (all others still processed and reported).
+2 usage error, 3 some inputs failed (all others still processed and reported), 4 no tile
+grid found in some photos (``no_grid``: nothing decided for them; others as usual).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from eyehand import __version__
 from eyehand.cli._run import run_command
 from eyehand.cli import inspect_eval
 
-EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED = 0, 1, 2, 3
+EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED, EXIT_NO_GRID = 0, 1, 2, 3, 4
 
 
 def sample_paths() -> list[str]:
@@ -70,7 +71,7 @@ def _cmd_run(args) -> int:
             print(f"inspect run: --reference {exc}", file=sys.stderr)
             return EXIT_USAGE
     try:
-        config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm),
+        config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm) if args.tile_size_mm else None,
                                reference=args.reference, detector=args.detector)
     except ValueError as exc:
         print(f"inspect run: {exc}", file=sys.stderr)
@@ -81,14 +82,17 @@ def _cmd_run(args) -> int:
     stems = unique_stems(paths)
     entries = []
     jsonl = open(run_dir / "results.jsonl", "w")
-    failed = 0
+    failed = no_grid = 0
 
     def record(entry: dict):
-        nonlocal failed
+        nonlocal failed, no_grid
         entries.append(entry)
         jsonl.write(json.dumps(entry) + "\n")
         jsonl.flush()
-        if entry["status"] != "ok":
+        if entry["status"] == "no_grid":
+            no_grid += 1
+            print(f"inspect: {entry['path']}: {entry['layout_note']}", file=sys.stderr)
+        elif entry["status"] != "ok":
             failed += 1
             print(f"inspect: {entry['path']}: {entry['error']}", file=sys.stderr)
 
@@ -110,7 +114,7 @@ def _cmd_run(args) -> int:
     doc = build_report(entries, config.to_dict())
     write_json(run_dir / "report.json", doc)
     write_tiles_csv(run_dir / "tiles.csv", entries)
-    write_html(run_dir / "report.html", doc, stems)
+    write_html(run_dir / "report.html", doc, stems, self_contained=args.self_contained)
     s = doc["summary"]
     if args.json:
         print(json.dumps(doc, indent=1))
@@ -121,13 +125,16 @@ def _cmd_run(args) -> int:
                 grid = e["grid"]
                 print(f"{e['path']}: {e['layout']} {grid['rows']}x{grid['cols']}, {len(e['tiles'])} tiles, "
                       f"{len(rep)} to replace" + (f" ({' '.join(rep)})" if rep else ""))
-        print(f"{s['images']} images ({s['failed']} failed), {s['tiles']} tiles, {s['replace']} to replace")
+        print(f"{s['images']} images ({s['failed']} failed, {s['no_grid']} with no tile grid), {s['tiles']} tiles, "
+              f"{s['replace']} to replace")
         print(f"results: {run_dir}/report.html  (report.json, tiles.csv, annotated/, masks/)")
     if interrupted:
         print(f"inspect: interrupted; {len(entries)} finished images are in {run_dir}", file=sys.stderr)
         return 130
     if failed:
         return EXIT_INPUT_FAILED
+    if no_grid:
+        return EXIT_NO_GRID
     if args.fail_on_crack and s["replace"] > 0:
         return EXIT_CRACKS
     return EXIT_OK
@@ -176,13 +183,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--layout", choices=("auto", "wall", "single"), default="auto",
                      help="wall: find the tile grid (error if none); single: the whole image is one tile; "
                           "auto (default): the grid when one is found")
-    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=(100.0, 100.0), metavar=("W", "H"),
-                     help="tile face size for mm measurements (default 100 100)")
+    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=None, metavar=("W", "H"),
+                     help="tile face size for mm measurements (W along the rows; turned if the photo shows it "
+                          "the other way). Without it, mm are against an assumed 100 mm side, marked mm_assumed, "
+                          "and lengths are also given in tile sides")
     run.add_argument("--reference", help="photo of a known-good tile for MSE/PSNR (default: the median tile)")
     run.add_argument("--detector", choices=("classical", "learned"), default="classical")
     run.add_argument("--fail-on-crack", action="store_true", help="exit 1 when any tile is to be replaced")
     run.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--self-contained", action="store_true",
+                     help="embed the thumbnails in report.html (data: URIs), so it shows them on its own")
     run.set_defaults(func=_cmd_run)
 
     synth = sub.add_parser("synth", help="write seeded synthetic wall photos with ground truth")

@@ -9,7 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
+
+# Values such as "-0.05,0,0.3,0,0,0" are poses, not options: argparse only takes a single
+# negative number for a value unless told (it has no public setting for this).
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)")
 
 DEFAULT_START = "0.05,-0.03,0.45,5,-5,20"
 DEFAULT_GOAL = "0,0,0.3,0,0,0"
@@ -72,6 +77,7 @@ def register(subparsers) -> None:
         description="Servo a free-flying camera until it sees the tile as from the goal pose. "
         "Poses are the tile's pose in the camera frame, c_T_o: X,Y,Z in metres, θu in degrees.",
     )
+    sim._negative_number_matcher = _NEGATIVE_VALUE
     sim.add_argument("--law", choices=("ibvs", "pbvs"), default="ibvs")
     sim.add_argument("--interaction", choices=("current", "desired", "mean"), default="current",
                      help="IBVS interaction-matrix estimate (default current)")
@@ -85,7 +91,13 @@ def register(subparsers) -> None:
                      help="the tile: square:SIDE, SIDE in metres (default square:0.1)")
     sim.add_argument("--gain", type=_positive(float), default=1.0, help="λ in 1/s (default 1)")
     sim.add_argument("--adaptive", type=_adaptive, default=None, metavar="L0,LINF,SLOPE",
-                     help="adaptive gain λ(‖e‖∞) as ViSP's vpAdaptiveGain; overrides --gain")
+                     help="adaptive gain λ(x) = (L0 − LINF) exp(−SLOPE x / (L0 − LINF)) + LINF, evaluated on "
+                     "x = ‖L⁺e‖∞ as ViSP's vpAdaptiveGain in vpServo; overrides --gain")
+    sim.add_argument("--v-max", type=_positive(float), default=None, metavar="M/S",
+                     help="bound on each of |vx|, |vy|, |vz|; an excess scales the whole twist "
+                     "(ViSP's vpRobot::saturateVelocities; default none)")
+    sim.add_argument("--w-max", type=_positive(float), default=None, metavar="DEG/S",
+                     help="bound on each of |wx|, |wy|, |wz| in degrees/s, scaled as --v-max (default none)")
     sim.add_argument("--dt", type=_positive(float), default=0.05, help="control period in s (default 0.05)")
     sim.add_argument("--tol", type=_positive(float), default=1e-6,
                      help="stop when ‖s − s*‖² (IBVS) or ‖(t, θu)‖² (PBVS) is below (default 1e-6)")
@@ -131,7 +143,8 @@ def _run_sim(args) -> int:
         config = ServoConfig(
             law=args.law, interaction=args.interaction, pbvs_law=args.pbvs_law, side=args.target,
             gain=args.gain, adaptive=args.adaptive, dt=args.dt, tol=args.tol, max_iter=args.max_iter,
-            image=args.image,
+            image=args.image, max_linear=args.v_max,
+            max_angular=None if args.w_max is None else math.radians(args.w_max),
         )
         result = run_servo(args.start, args.goal, config)
     except ValueError as exc:

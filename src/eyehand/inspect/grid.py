@@ -15,7 +15,7 @@ cells shrunk by half the measured grout width.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -53,6 +53,31 @@ class Grid:
     light_grout: bool
     residual_px: float
     image_size: tuple[int, int]  # (width, height)
+    line_evidence: tuple[float, ...] = ()  # per refined line: share of profiles crossing a band
+    line_contrast: tuple[float, ...] = ()  # per refined line: band depth / face brightness
+    line_scatter: tuple[float, ...] = ()  # per refined line: band-centre scatter / pitch
+    line_axis: tuple[int, ...] = ()  # per refined line: 0 column line, 1 row line
+    #: Running bond ``(head axis, s, direction, phase)``: the lines of ``head`` axis are head
+    #: joints, and line k is one in course r when ``(k - direction · r) mod s == phase``; a
+    #: tile spans s lattice units along the courses. None for stack bond.
+    bond: tuple[int, int, int, int] | None = None
+
+    def weakest_family_evidence(self) -> float:
+        """The lower of the two families' median line evidence (0 when none was measured)."""
+        ev, ax = np.asarray(self.line_evidence), np.asarray(self.line_axis)
+        if len(ev) == 0 or len(ax) != len(ev):
+            return 0.0
+        return float(min(np.median(ev[ax == a]) if (ax == a).any() else 0.0 for a in (0, 1)))
+
+    def pitch_px(self) -> float:
+        """Median side in pixels of the cells between the outermost grout lines."""
+        i0, i1 = self.i_range
+        j0, j1 = self.j_range
+        jj, ii = np.mgrid[j0:max(j1, j0 + 1), i0:max(i1, i0 + 1)]
+        a = self.to_image(np.column_stack([ii.ravel(), jj.ravel()]))
+        b = self.to_image(np.column_stack([ii.ravel() + 1, jj.ravel()]))
+        c = self.to_image(np.column_stack([ii.ravel(), jj.ravel() + 1]))
+        return float(np.median(np.minimum(np.linalg.norm(b - a, axis=1), np.linalg.norm(c - a, axis=1))))
 
     def to_image(self, lattice_pts) -> np.ndarray:
         p = np.column_stack([np.asarray(lattice_pts, float), np.ones(len(lattice_pts))])
@@ -69,15 +94,15 @@ class Grid:
         frame = np.float32([[0, 0], [W - 1, 0], [W - 1, H - 1], [0, H - 1]])
         hx, hy = self.grout_half
         out = []
-        i0, i1 = self.i_range
-        j0, j1 = self.j_range
-        jj, ii = np.mgrid[j0 - 1 : j1 + 1, i0 - 1 : i1 + 1]
-        jj, ii = jj.ravel(), ii.ravel()
+        jj, ii, wi, wj = self._cell_origins()
         # Every candidate face at once: (cells, 4 corners, 2) image points.
-        lat = np.stack([np.stack([ii + hx, jj + hy], -1), np.stack([ii + 1 - hx, jj + hy], -1),
-                        np.stack([ii + 1 - hx, jj + 1 - hy], -1), np.stack([ii + hx, jj + 1 - hy], -1)], axis=1)
+        lat = np.stack([np.stack([ii + hx, jj + hy], -1), np.stack([ii + wi - hx, jj + hy], -1),
+                        np.stack([ii + wi - hx, jj + wj - hy], -1), np.stack([ii + hx, jj + wj - hy], -1)], axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             corners = self.to_image(lat.reshape(-1, 2)).reshape(-1, 4, 2)
+        if self.bond is not None:  # tiles numbered along the courses, one per s lattice units
+            head, s = self.bond[:2]
+            ii, jj = (ii // s, jj) if head == 0 else (ii, jj // s)
         for j, i, c in zip(jj, ii, corners):
             if not np.isfinite(c).all():
                 continue
@@ -95,6 +120,24 @@ class Grid:
         jmin = min(o[0] for o in out)
         imin = min(o[1] for o in out)
         return [Cell(j - jmin, i - imin, c, p) for j, i, c, p in out]
+
+
+    def _cell_origins(self):
+        """Lattice origins ``(j, i)`` of every candidate face and its size ``(wi, wj)``."""
+        i0, i1 = self.i_range
+        j0, j1 = self.j_range
+        if self.bond is None:
+            jj, ii = np.mgrid[j0 - 1 : j1 + 1, i0 - 1 : i1 + 1]
+            return jj.ravel(), ii.ravel(), 1, 1
+        head, s, direction, phase = self.bond
+        jj, ii = np.mgrid[j0 - s : j1 + 1, i0 - s : i1 + 1]
+        jj, ii = jj.ravel(), ii.ravel()
+        # A face starts at a head joint of its course and spans s lattice units along it.
+        k, course = (ii, jj) if head == 0 else (jj, ii)
+        joint = (k - direction * course) % s == phase
+        lo, hi = (j0 - 1, j1) if head == 0 else (i0 - 1, i1)
+        keep = joint & (course >= lo) & (course <= hi)
+        return jj[keep], ii[keep], (s if head == 0 else 1), (1 if head == 0 else s)
 
 
 def _line_from_rho_theta(rho, theta) -> np.ndarray:
@@ -329,13 +372,21 @@ def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
     p = _apply(H, lat)
     q = _apply(H, lat + 1e-3 * d_lat)
     n = q - p
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):  # beyond the horizon: NaN, dropped later
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
     offs = np.arange(-half_len, half_len + 1e-9, step_px)
     # x and y apart: an (N, S, 2) broadcast with a length-2 inner axis is several times slower.
     mx = (p[:, 0:1] + offs[None, :] * n[:, 0:1]).astype(np.float32)
     my = (p[:, 1:2] + offs[None, :] * n[:, 1:2]).astype(np.float32)
-    prof = cv2.remap(gray_f32, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    # cv2.remap's maps are images, at most SHRT_MAX (32767) a side: long lines go in chunks.
+    prof = np.concatenate([
+        cv2.remap(gray_f32, mx[a : a + MAX_REMAP], my[a : a + MAX_REMAP], cv2.INTER_LINEAR,
+                  borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        for a in range(0, len(mx), MAX_REMAP)]) if len(mx) else np.zeros((0, len(offs)), np.float32)
     return p, n, prof, offs
+
+
+MAX_REMAP = 30000
 
 
 def _line_samples(fixed_axis, k, span, per_cell):
@@ -380,7 +431,10 @@ def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
     sl = offs[li] + np.clip(fl, 0, 1) * step
     sr = offs[ri - 1] + np.clip(fr, 0, 1) * step
     ok &= np.isfinite(sl) & np.isfinite(sr)
-    return sl, sr, ok
+    # Band depth relative to the faces' brightness: the same grout reads the same in shade.
+    with np.errstate(invalid="ignore", divide="ignore"):
+        contrast = (peak - tile_level) / np.maximum(np.abs(tile_level), 16.0)
+    return sl, sr, ok, contrast
 
 
 def _nanmedian_rows(a: np.ndarray) -> np.ndarray:
@@ -430,68 +484,167 @@ def find_grid(gray: np.ndarray, *, max_side: int = 1024) -> Grid:
     GridNotFound
         With the reason, when no lattice of grout lines is found.
     """
+    try:
+        return _find_whole(gray, max_side)
+    except GridNotFound as first:
+        found = []
+        for x0, y0, x1, y1 in _windows(*gray.shape):
+            try:
+                found.append(_shifted(_find_whole(gray[y0:y1, x0:x1], max_side), x0, y0, gray.shape))
+            except GridNotFound:
+                continue
+        if not found:
+            raise first from None
+        # The window whose lattice holds the most measured grout lines, then the straightest.
+        return max(found, key=lambda g: (len(g.line_evidence), -float(np.median(g.line_scatter))))
+
+
+#: Sub-windows (fractions of the width and height: x0, y0, x1, y1) searched when the whole
+#: photo shows no plausible lattice: a tiled region inside a cluttered photo (a floor below a
+#: room, a wall beside a window) is the strongest line structure of some window of it.
+WINDOWS = ((0.0, 0.4, 1.0, 1.0), (0.0, 0.0, 1.0, 0.6), (0.0, 0.0, 0.6, 1.0), (0.4, 0.0, 1.0, 1.0),
+           (0.2, 0.2, 0.8, 0.8), (0.0, 0.5, 0.6, 1.0), (0.4, 0.5, 1.0, 1.0))
+
+
+def _windows(H: int, W: int):
+    for fx0, fy0, fx1, fy1 in WINDOWS:
+        x0, y0, x1, y1 = int(fx0 * W), int(fy0 * H), int(fx1 * W), int(fy1 * H)
+        if min(x1 - x0, y1 - y0) >= 32:
+            yield x0, y0, x1, y1
+
+
+def _shifted(grid: Grid, x0: int, y0: int, shape) -> Grid:
+    """A lattice found in a window, in the whole photo's pixels."""
+    T = np.array([[1.0, 0, x0], [0, 1, y0], [0, 0, 1]])
+    return replace(grid, image_from_lattice=T @ grid.image_from_lattice, image_size=(shape[1], shape[0]))
+
+
+def _find_whole(gray: np.ndarray, max_side: int) -> Grid:
     Himg, Wimg = gray.shape
     try:
-        return _fit(gray, _coarse(gray, max_side), Wimg, Himg)
+        return _attempt(gray, max_side, False, Wimg, Himg)
     except GridNotFound as first:
         try:
-            return _fit(gray, _coarse(gray, max_side, ridges=True), Wimg, Himg)
+            return _attempt(gray, max_side, True, Wimg, Himg)
         except GridNotFound:
             raise first from None
 
 
-def _fit(gray, coarse, Wimg, Himg) -> Grid:
-    H0, i_idx, j_idx = coarse
-    i_range = (i_idx[0], i_idx[-1])
-    j_range = (j_idx[0], j_idx[-1])
-    g32 = gray.astype(np.float32)
+def _attempt(gray, max_side, ridges, Wimg, Himg) -> Grid:
+    try:
+        return _plausible(_fit(gray, _coarse(gray, max_side, ridges=ridges), Wimg, Himg))
+    except (np.linalg.LinAlgError, cv2.error) as exc:
+        # A degenerate lattice hypothesis (lines through one point, a singular homography).
+        raise GridNotFound(f"grout lines do not form a lattice ({type(exc).__name__})") from None
 
-    # Polarity: grout brighter or darker than the faces next to it.
-    mid = _apply(H0, np.array([[i + 0.5, j + 0.5] for i in range(*i_range) for j in range(*j_range)] or [[i_range[0] + 0.5, j_range[0] + 0.5]]))
-    on = _apply(H0, np.array([[i, j + 0.5] for i in range(i_range[0], i_range[1] + 1) for j in range(*j_range)] or [[i_range[0], j_range[0] + 0.5]]))
 
-    def sample(pts):
-        pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] < Wimg - 1) & (pts[:, 1] >= 0) & (pts[:, 1] < Himg - 1)]
-        if len(pts) == 0:
-            return np.nan
-        return float(np.median(cv2.remap(g32, pts[:, 0:1].astype(np.float32), pts[:, 1:2].astype(np.float32), cv2.INTER_LINEAR)))
+#: Plausibility limits of a fitted lattice. Measured on generated walls and real tile photos
+#: (accepted) against road asphalt and fabric-like textures (false lattices): grout bands
+#: are found along ≥ 90 % of a real line and their centres scatter ≤ 0.5 % of the pitch
+#: about the fit; a texture's "lines" show bands along 55–80 % and scatter 2–6 %.
+MIN_MEDIAN_EVIDENCE = 0.85
+MAX_MEDIAN_SCATTER = 0.01
+MAX_RESIDUAL_PITCH = 0.05
 
-    light = sample(on) > sample(mid)
-    sign = 1.0 if light else -1.0
 
-    H = H0
-    # A quick pass (2 profiles per cell) to settle H, then the measuring pass; a false
-    # lattice in a textured close-up rarely survives being measured twice.
+def _plausible(grid: Grid) -> Grid:
+    """``grid`` when it looks like grout, else :class:`GridNotFound` saying what failed."""
+    ev = grid.weakest_family_evidence()
+    sc = float(np.median(grid.line_scatter)) if grid.line_scatter else np.inf
+    pitch = grid.pitch_px()
+    if ev < MIN_MEDIAN_EVIDENCE:
+        raise GridNotFound(f"implausible lattice: grout bands found along only {100 * ev:.0f} % of its lines")
+    if sc > MAX_MEDIAN_SCATTER:
+        raise GridNotFound(f"implausible lattice: its lines are not straight bands (scatter {100 * sc:.1f} % of the pitch)")
+    if grid.residual_px > MAX_RESIDUAL_PITCH * pitch:
+        raise GridNotFound(f"implausible lattice: line crossings {grid.residual_px:.1f} px off one lattice")
+    return grid
+
+
+def _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep=(0.5, 0.5)):
+    """Re-measure every grout line of lattice ``H`` from profiles across it.
+
+    A line is refitted when bands are found along at least ``keep[axis]`` of its in-image
+    profiles. Returns ``refined`` {axis: {k: line}}, the grout half-widths in lattice units
+    per axis, per measured line its *evidence* (the share of its in-image profiles that
+    cross a grout band of polarity ``sign``, the band's contrast relative to the faces'
+    brightness, and for refitted lines the band centres' scatter over the pitch), and its
+    *support* ``(first cell, shares per cell)``: the same share in each cell it runs along
+    (NaN where most of the cell is outside the image).
+    """
+    Himg, Wimg = g32.shape
+    refined = {0: {}, 1: {}}
+    halfw = {0: [], 1: []}
+    evidence = {0: {}, 1: {}}
+    support = {0: {}, 1: {}}
+    lattice_from_image = np.linalg.inv(H)
+    for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
+        # One line beyond each end too: Hough may have missed a short outer line.
+        for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
+            span = (rng_span[0] - 1, rng_span[1] + 1)
+            lat, d_lat = _line_samples(axis, k, span, 1)
+            if len(lat) == 0:
+                continue
+            # The pitch in px along the normal, per sample: profiles reach 35 % of it.
+            pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
+            half_len = float(np.clip(np.median(pitch) * 0.35, 3, max(0.04 * max(Wimg, Himg), 0.15 * np.median(pitch))))
+            half_len = min(half_len, 0.25 * max(Wimg, Himg))
+            # At least ~40 profiles per line, however few (large) tiles are in view.
+            n_per = max(per_cell, int(np.ceil(40 / (span[1] - span[0]))))
+            p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, n_per)
+            inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
+            sl, sr, ok, contrast = _band_edges(prof, offs, sign)
+            ok &= inside
+            if inside.sum() >= 4:
+                evidence[axis][k] = (float(ok.sum() / inside.sum()), float(np.median(contrast[ok])) if ok.any() else 0.0)
+            support[axis][k] = (span[0], inside.reshape(-1, n_per), np.where(ok, contrast, np.nan).reshape(-1, n_per))
+            if ok.sum() < 4 or ok.sum() < keep[axis] * inside.sum():
+                continue
+            centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
+            line = _fit_line(centres)
+            if line is None:
+                continue
+            refined[axis][k] = line
+            # How straight the band is: a grout line's centres scatter a pixel or less
+            # about their fit, the "bands" found in a random texture by the pitch or more.
+            scatter = float(np.median(np.abs(centres @ line[:2] + line[2])))
+            evidence[axis][k] = (*evidence[axis][k], scatter / float(np.median(pitch)))
+            # Grout width in lattice units, from the two edge points of each profile.
+            e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
+            e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
+            halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+    return refined, halfw, evidence, {ax: _cell_support(support[ax]) for ax in (0, 1)}
+
+
+def _cell_support(lines: dict) -> dict:
+    """Per line, ``(first cell, share per cell)`` of profiles crossing a band at least 40 %
+    as deep as the family's median band (NaN where most of the cell is outside the image).
+
+    The depth gate matters on rough faces (brick, stone), where a shallow dip shows in
+    almost any profile and only the joints are deep.
+    """
+    all_c = np.concatenate([c.ravel() for _, _, c in lines.values()]) if lines else np.zeros(0)
+    ref = float(np.nanmedian(all_c)) if np.isfinite(all_c).any() else np.inf
+    out = {}
+    for k, (t0, inside, c) in lines.items():
+        ins = inside.sum(axis=1)
+        deep = (np.nan_to_num(c, nan=-np.inf) >= 0.4 * ref).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[k] = (t0, np.where(ins >= 0.5 * inside.shape[1], deep / ins, np.nan))
+    return out
+
+
+def _support(refined) -> int:
+    return min(len(refined[0]), len(refined[1]))
+
+
+def _refine(g32, H, i_range, j_range, sign, keep):
+    """Two measuring passes (2 then 5 profiles per cell): refined lines, the homography
+    through their crossings, the index ranges, and the last pass's measurements."""
+    # A quick pass to settle H, then the measuring pass; a false lattice in a textured
+    # close-up rarely survives being measured twice.
     for per_cell in (2, 5):
-        refined = {0: {}, 1: {}}
-        halfw = {0: [], 1: []}
-        lattice_from_image = np.linalg.inv(H)
-        for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
-            # One line beyond each end too: Hough may have missed a short outer line.
-            for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
-                # Spacing in px near this line sets the profile half-length.
-                span = (rng_span[0] - 1, rng_span[1] + 1)
-                lat, d_lat = _line_samples(axis, k, span, 1)
-                if len(lat) == 0:
-                    continue
-                # The pitch in px along the normal, per sample: profiles reach 35 % of it.
-                pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
-                half_len = float(np.clip(np.median(pitch) * 0.35, 3, 0.04 * max(Wimg, Himg)))
-                p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, per_cell)
-                inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
-                sl, sr, ok = _band_edges(prof, offs, sign)
-                ok &= inside
-                if ok.sum() < 4 or ok.sum() < 0.5 * inside.sum():
-                    continue
-                centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
-                line = _fit_line(centres)
-                if line is None:
-                    continue
-                refined[axis][k] = line
-                # Grout width in lattice units, from the two edge points of each profile.
-                e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
-                e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
-                halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+        refined, halfw, evidence, support = _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep)
         if len(refined[0]) < 2 or len(refined[1]) < 2:
             raise GridNotFound("grout lines could not be measured along their length")
         lat, img = _intersections(refined[0], refined[1])
@@ -502,15 +655,139 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
         i_range = (min(refined[0]), max(refined[0]))
         j_range = (min(refined[1]), max(refined[1]))
     resid = float(np.sqrt(np.mean(np.sum((_apply(H, lat) - img) ** 2, axis=1))))
+    return H, i_range, j_range, refined, halfw, evidence, support, resid
+
+
+def _fit(gray, coarse, Wimg, Himg) -> Grid:
+    H0, i_idx, j_idx = coarse
+    i_range = (i_idx[0], i_idx[-1])
+    j_range = (j_idx[0], j_idx[-1])
+    g32 = gray.astype(np.float32)
+
+    # Polarity: grout brighter or darker than the faces next to it; the one whose bands
+    # are found along more of the lines (a face-centre vs line-sample comparison is fooled
+    # by a crack or a pattern on one of a few visible tiles).
+    trials = {}
+    for sign in (1.0, -1.0):
+        refined, _, evidence, _ = _measure_lines(g32, H0, i_range, j_range, sign, 2)
+        score = sum(e[0] for ax in evidence.values() for e in ax.values())
+        trials[sign] = (_support(refined), score)
+    sign = max(trials, key=lambda s: trials[s])
+
+    try:
+        stack = _grid(_refine(g32, H0, i_range, j_range, sign, (0.5, 0.5)), sign, Wimg, Himg)
+        if stack.weakest_family_evidence() >= MIN_MEDIAN_EVIDENCE:
+            return stack
+    except GridNotFound as exc:
+        stack, why = None, exc
+    # Running bond: the head joints of one family show in every s-th course only.
+    for head in (0, 1):
+        keep = (0.15, 0.5) if head == 0 else (0.5, 0.15)
+        try:
+            fit = _refine(g32, H0, i_range, j_range, sign, keep)
+        except GridNotFound:
+            continue
+        bond = _detect_bond(fit[6], fit[3], head)
+        if bond is not None:
+            return _grid(fit, sign, Wimg, Himg, bond)
+    if stack is None:
+        raise why
+    return stack
+
+
+#: A running bond is accepted when deep head-joint bands show in the courses its pattern
+#: puts them (median share of profiles ≥ 0.6) and at least 0.4 less in the others (rough
+#: brick shows deep dips along ~40 % of a face; smooth tiles along none).
+BOND_ON, BOND_GAP = 0.6, 0.4
+
+
+def _detect_bond(support, refined, head: int):
+    """``(head axis, s, direction, phase)`` of the running bond the head joints follow, or None.
+
+    Head-joint line ``k`` is a joint in course ``r`` when ``(k - direction · r) mod s ==
+    phase``: half bond s = 2, third bond s = 3 (the lattice pitch along the courses is then
+    a tile width over s).
+    """
+    rows = []  # (k, course, share)
+    for k in refined[head]:
+        t0, shares = support[head][k]
+        rows.extend((k, t0 + t, v) for t, v in enumerate(shares) if np.isfinite(v))
+    if len(rows) < 6:
+        return None
+    k, r, v = (np.array(x) for x in zip(*rows))
+    best = None
+    for s in (2, 3):
+        for direction in ((1,) if s == 2 else (1, -1)):
+            for phase in range(s):
+                on = (k - direction * r) % s == phase
+                if on.sum() < 3 or (~on).sum() < 3:
+                    continue
+                m_on, m_off = float(np.median(v[on])), float(np.median(v[~on]))
+                if m_on >= BOND_ON and m_on - m_off >= BOND_GAP and (best is None or m_on - m_off > best[0]):
+                    best = (m_on - m_off, (head, s, direction, phase), m_on)
+    return None if best is None else best[1]
+
+
+def _grid(fit, sign, Wimg, Himg, bond=None) -> Grid:
+    H, i_range, j_range, refined, halfw, evidence, support, resid = fit
     gh = (float(np.median(halfw[0])), float(np.median(halfw[1])))
     # Re-base indices so the first line found is 0 in each direction.
     T = np.array([[1, 0, i_range[0]], [0, 1, j_range[0]], [0, 0, 1.0]])
+    kept = {ax: [evidence[ax][k] for k in refined[ax]] for ax in (0, 1)}
+    if bond is not None:
+        head, s, direction, phase = bond
+        # A head-joint line's evidence is its share in the courses where it is a joint.
+        on = []
+        for k in refined[head]:
+            t0, shares = support[head][k]
+            mine = [v for t, v in enumerate(shares) if np.isfinite(v) and (k - direction * (t0 + t)) % s == phase]
+            on.append(float(np.median(mine)) if mine else 0.0)
+        kept[head] = [(e, *rest) for e, (_, *rest) in zip(on, kept[head])]
+        # Phase relative to the re-based indices.
+        base = (i_range[0], j_range[0])
+        bond = (head, s, direction, (phase - base[head] + direction * base[1 - head]) % s)
     return Grid(
         image_from_lattice=H @ T,
         i_range=(0, i_range[1] - i_range[0]),
         j_range=(0, j_range[1] - j_range[0]),
         grout_half=gh,
-        light_grout=bool(light),
+        light_grout=bool(sign > 0),
         residual_px=resid,
         image_size=(Wimg, Himg),
+        line_evidence=tuple(e[0] for ax in (0, 1) for e in kept[ax]),
+        line_contrast=tuple(e[1] for ax in (0, 1) for e in kept[ax]),
+        line_scatter=tuple(e[2] for ax in (0, 1) for e in kept[ax]),
+        line_axis=tuple(ax for ax in (0, 1) for _ in kept[ax]),
+        bond=bond,
     )
+
+
+def straight_line_directions(gray: np.ndarray, *, min_length: float = 0.5, border: float = 0.08, max_side: int = 512) -> int:
+    """In how many directions (0, 1 or 2) long straight edges run through the photo's interior.
+
+    A close-up of one tile face shows none, or one (grinding streaks, a glaze's ripple); a
+    crack meanders and the face's own edges lie along the border. Two directions at least
+    25° apart mean a lattice, a frame or furniture: more than one face. Segments of at least
+    ``min_length`` × the short image side (probabilistic Hough on the gradient-based Canny
+    edges of a ``max_side`` reduction) whose midpoints lie more than ``border`` × the short
+    side inside the frame are counted.
+    """
+    H, W = gray.shape
+    f = min(1.0, max_side / max(H, W))
+    small = cv2.resize(gray, (max(1, int(W * f)), max(1, int(H * f))), interpolation=cv2.INTER_AREA) if f < 1 else gray
+    edges, _, _ = _edge_map(small)
+    h, w = small.shape
+    side = min(h, w)
+    segs = cv2.HoughLinesP(edges, 1, np.pi / 360, threshold=int(0.25 * side), minLineLength=min_length * side,
+                           maxLineGap=max(2, int(0.02 * side)))
+    if segs is None:
+        return 0
+    x0, y0, x1, y1 = segs.reshape(-1, 4).astype(float).T
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    m = border * side
+    inner = (mx > m) & (mx < w - 1 - m) & (my > m) & (my < h - 1 - m)
+    if not inner.any():
+        return 0
+    angle = np.degrees(np.arctan2(y1 - y0, x1 - x0)[inner]) % 180
+    diff = np.abs((angle[:, None] - angle[None, :] + 90) % 180 - 90)
+    return 2 if diff.max() >= 25 else 1

@@ -4,7 +4,10 @@ Every failure is an :class:`ImageError` naming the file and the reason: a missin
 directory, unreadable permissions, an empty file, data that is not an image, a truncated
 JPEG or PNG, or a header that claims more pixels than ``max_pixels`` (a decompression
 bomb). The checks read only the file's structure (markers and chunk headers), so the pixels
-are decoded exactly once, by OpenCV, and only after the file has passed them.
+are decoded exactly once, by OpenCV, and only after the file has passed them. Damage inside
+the data is reported by the decoders on the C stderr; that is captured during the decode
+(never shown to the user) and a warning that means missing pixels becomes an ImageError
+``corrupt <format> (decoder: <its words>)``.
 
 Conversions, applied in this order after decoding:
 
@@ -35,6 +38,8 @@ import warnings
 import cv2
 import numpy as np
 from PIL import Image, UnidentifiedImageError
+
+from eyehand.vision._stderr import captured_stderr as _captured_stderr
 
 __all__ = ["ImageError", "load_image", "decode_image", "REDUCE_FACTORS"]
 
@@ -191,13 +196,18 @@ def decode_image(
 
     buf = np.frombuffer(data, dtype=np.uint8)
     if fmt == "JPEG":
-        image = _cv2_decode(buf, _JPEG_FLAGS[(as_gray, reduce)] | cv2.IMREAD_IGNORE_ORIENTATION)
+        image, messages = _cv2_decode(buf, _JPEG_FLAGS[(as_gray, reduce)] | cv2.IMREAD_IGNORE_ORIENTATION)
         if image is None:
             raise ImageError(name, "corrupt JPEG data (decoder failed)")
     else:
         # IMREAD_UNCHANGED keeps 16-bit depth and alpha so we convert them as documented,
         # and it ignores EXIF orientation, which we apply ourselves for every format.
-        image = _cv2_decode(buf, cv2.IMREAD_UNCHANGED)
+        image, messages = _cv2_decode(buf, cv2.IMREAD_UNCHANGED)
+    damage = _damage(fmt, messages)
+    if damage:
+        # A half-decoded image must not be inspected as if whole.
+        raise ImageError(name, f"corrupt {fmt} (decoder: {damage})")
+    if fmt != "JPEG":
         if image is None:
             image = _decode_with_pillow(data, name, fmt)
         image = _to_uint8_bgr(image, name)
@@ -364,29 +374,67 @@ def _format_from_magic(data: bytes):
 
 
 def _cv2_decode(buf: np.ndarray, flags: int):
-    # OpenCV logs decoder failures to stderr; the caller turns them into an ImageError,
-    # so silence its logger for the call (libjpeg's own warnings bypass it).
+    """``cv2.imdecode`` with its own logger silenced and the decoders' stderr captured;
+    returns ``(image or None, decoder lines)``."""
     level = cv2.utils.logging.getLogLevel()
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     try:
-        return cv2.imdecode(buf, flags)
-    except cv2.error:
-        return None
+        return _captured_stderr(_imdecode, buf, flags)
     finally:
         cv2.utils.logging.setLogLevel(level)
 
 
-def _decode_with_pillow(data: bytes, name: str, fmt: str) -> np.ndarray:
-    """Fallback for formats OpenCV does not decode (e.g. GIF in some builds)."""
+def _imdecode(buf: np.ndarray, flags: int):
     try:
-        with Image.open(_io.BytesIO(data)) as im:
-            im.load()
-            if im.mode in ("I;16", "I;16B", "I;16L", "I"):
-                return np.asarray(im).astype(np.uint16)
-            rgba = np.asarray(im.convert("RGBA"))
-    except Exception as err:  # Pillow raises many kinds for damaged data
-        raise ImageError(name, f"truncated or corrupt {fmt} data ({err})") from None
-    return cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA)
+        return cv2.imdecode(buf, flags)
+    except cv2.error:
+        return None
+
+
+def _damage(fmt: str, messages: list[str]) -> str | None:
+    """The decoder's words when they say the pixels are damaged, else None.
+
+    libjpeg's warnings are about the compressed data (``Corrupt JPEG data: ...``,
+    ``Premature end of JPEG file``, ``Invalid SOS parameters ...``): the missing part is
+    filled in grey, so the image is damaged; only its ``Warning: ...`` lines (an unknown
+    JFIF revision, a thumbnail size) and an unknown Adobe transform code concern metadata.
+    libpng warns about ancillary chunks (colour profiles, text) too, which leave the
+    pixels whole; only its words about IDAT, the image data, mean damage. libtiff and
+    Pillow (other formats) say ``error``, ``truncated`` or ``corrupt`` when data is missing.
+    """
+    if fmt == "JPEG":
+        bad = [m for m in messages if not m.startswith(("Warning:", "Unknown Adobe"))]
+    elif fmt == "PNG":
+        bad = [m for m in messages if "IDAT" in m]
+    else:
+        bad = [m for m in messages if re.search(r"error|truncat|corrupt", m, re.IGNORECASE)]
+    return "; ".join(bad) if bad else None
+
+
+def _decode_with_pillow(data: bytes, name: str, fmt: str) -> np.ndarray:
+    """Fallback for formats OpenCV does not decode (e.g. GIF, some TIFF compressions)."""
+
+    def decode():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")  # Pillow's warnings become words we judge
+            try:
+                with Image.open(_io.BytesIO(data)) as im:
+                    im.load()
+                    if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+                        image = np.asarray(im).astype(np.uint16)
+                    else:
+                        image = cv2.cvtColor(np.asarray(im.convert("RGBA")), cv2.COLOR_RGBA2BGRA)
+            except Exception as err:  # Pillow raises many kinds for damaged data
+                image = err
+        return image, [str(w.message) for w in caught]
+
+    (image, warned), printed = _captured_stderr(decode)
+    if isinstance(image, Exception):
+        raise ImageError(name, f"truncated or corrupt {fmt} data ({image})")
+    damage = _damage(fmt, warned + printed)
+    if damage:
+        raise ImageError(name, f"corrupt {fmt} (decoder: {damage})")
+    return image
 
 
 def _to_uint8_bgr(image: np.ndarray, name: str) -> np.ndarray:
