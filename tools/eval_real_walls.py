@@ -48,8 +48,11 @@ def targets_table(summary: dict) -> list[str]:
     lines = ["| measure | target | measured |", "|---|---|---|"]
     for name, path, op, bound in TARGETS:
         v = _get(summary, path)
-        ok = v is not None and (v >= bound if op == ">=" else v <= bound)
-        shown = "–" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+        if v is None:
+            lines.append(f"| {name} | {op} {bound:g} | – (no such truth cell in this split) |")
+            continue
+        ok = v >= bound if op == ">=" else v <= bound
+        shown = f"{v:.3f}" if isinstance(v, float) else str(v)
         lines.append(f"| {name} | {op} {bound:g} | {shown} {'✓' if ok else '✗'} |")
     return lines
 
@@ -65,12 +68,13 @@ def _git_head() -> str:
 def report_markdown(summary: dict, command: str) -> str:
     ds = summary["dataset"]
     c = summary["config"]
+    size = c.get("tile_size_mm")
+    tile = f"{size[0]:g} × {size[1]:g} mm" if size else "not given (mm assumed)"
     head = [
         f"# `inspect` on real wall photos ({ds['split']} split)", "",
         f"Regenerate: `{command}`", "",
         f"{summary['n_evaluated']} photos scored; split from {Path(ds['split_source']).name}; "
-        f"detector {c['detector']}, layout {c['layout']}, tile {c['tile_size_mm'][0]:g} × "
-        f"{c['tile_size_mm'][1]:g} mm; eyehand {summary['eyehand_version']} at commit {_git_head()}, "
+        f"detector {c['detector']}, layout {c['layout']}, tile size {tile}; eyehand {summary['eyehand_version']} at commit {_git_head()}, "
         f"inspect code {summary['inspect_code']}.", "",
         f"A predicted tile matches a truth cell when all 4 corners are within "
         f"{summary['match_tolerance']:g} × the cell's side (one-to-one, maximum matching; "

@@ -131,6 +131,7 @@ def test_cli_usage_errors_name_the_problem(tmp_path, capsys):
 FIXTURES = Path(__file__).resolve().parents[1] / "data" / "real_walls"
 
 
+@pytest.mark.slow  # ~17 s: the grid finder searches sub-windows of the photos without a lattice
 @pytest.mark.skipif(not (FIXTURES / "truth").is_dir(), reason="no real-photo fixtures in tests/data/real_walls")
 def test_real_photo_fixtures_are_all_scored(tmp_path, capsys):
     from eyehand.datasets.lattice_truth import load_truth

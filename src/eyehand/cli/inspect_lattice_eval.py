@@ -38,8 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options only a lattice folder uses (the ``eval`` parser holds the shared ones)."""
     g = p.add_argument_group("lattice folders (FOLDER/truth/*.json)")
     g.add_argument("--layout", choices=LAYOUTS, default="auto", help="inspect's --layout (default auto)")
-    g.add_argument("--tile-size-mm", nargs=2, type=_positive, default=(100.0, 100.0), metavar=("W", "H"),
-                   help="inspect's tile face size for mm measurements (default 100 100)")
+    g.add_argument("--tile-size-mm", nargs=2, type=_positive, default=None, metavar=("W", "H"),
+                   help="inspect's tile face size for mm measurements (default: unknown, mm against an "
+                        "assumed 100 mm side, as in inspect run)")
     g.add_argument("--match-tolerance", type=_positive, default=MATCH_TOLERANCE,
                    help=f"a predicted tile matches a truth cell when all 4 corners are within this "
                         f"fraction of the cell's side (default {MATCH_TOLERANCE:g})")
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.match_tolerance < 0.5:
         return _usage(f"--match-tolerance must be below 0.5 (half a cell), got {args.match_tolerance:g}")
     try:
-        config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm),
+        config = InspectConfig(layout=args.layout, tile_size_mm=args.tile_size_mm and tuple(args.tile_size_mm),
                                detector=args.detector or DEFAULT_DETECTOR)
         dataset = load_lattice_dataset(args.dataset_dir, split=args.split, manifest=args.manifest)
     except (LatticeDatasetError, ValueError) as exc:
