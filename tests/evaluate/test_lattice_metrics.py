@@ -105,6 +105,9 @@ def test_ignore_polygon_ambiguous_cell_and_partial_tiles_are_not_counted():
     # ignore polygon, the partial one.
     assert (s.n_truth, s.n_truth_matched) == (5, 5)
     assert (s.n_pred, s.n_pred_counted, s.n_pred_counted_matched) == (10, 6, 5)
+    # Inside the annotated block (x 0..300, y 0..200): the 5 matched tiles; the stray one at
+    # y = 300 lies outside it.
+    assert (s.n_pred_in_blocks, s.n_pred_in_blocks_matched) == (5, 5)
 
 
 def test_corner_order_shifted_by_one_still_matches_and_is_reported():

@@ -128,6 +128,8 @@ class PhotoScore:
     false_lattice: bool
     labels: dict = field(default_factory=dict)
     error: str | None = None
+    n_pred_in_blocks: int = 0  # counted tiles whose centre lies inside an annotated block
+    n_pred_in_blocks_matched: int = 0
     pairs: tuple[tuple[int, int], ...] = ()  # (predicted tile index, truth cell index)
     counted: tuple[int, ...] = ()  # indices of counted predicted tiles
 
@@ -146,8 +148,12 @@ class PhotoScore:
         return cls(**d)
 
 
+def _in_polygon(point: np.ndarray, polygon: np.ndarray) -> bool:
+    return cv2.pointPolygonTest(polygon.astype(np.float32), (float(point[0]), float(point[1])), False) >= 0
+
+
 def _in_cell(point: np.ndarray, cell: TruthCell) -> bool:
-    return cv2.pointPolygonTest(cell.corners.astype(np.float32), (float(point[0]), float(point[1])), False) >= 0
+    return _in_polygon(point, cell.corners)
 
 
 def _is_counted(corners: np.ndarray, partial: bool, truth: WallTruth, ambiguous: list[TruthCell]) -> bool:
@@ -191,6 +197,7 @@ def score_photo(truth: WallTruth, prediction: dict, stem: str = "",
         labels[c.label][0] += 1
         labels[c.label][1] += decision_of_truth.get(j) == "replace"
     n_counted_matched = sum(i in matched_pred for i in counted)
+    in_blocks = [i for i in counted if any(_in_polygon(pred[i].mean(axis=0), b.quad) for b in truth.blocks)]
     n_unmatched_replace = sum(i not in matched_pred and lattice[i]["decision"] == "replace" for i in counted)
     if layout == "single" and not scored:  # a whole photo of no tile marked replace
         n_unmatched_replace = int(tiles[0]["decision"] == "replace")
@@ -202,6 +209,7 @@ def score_photo(truth: WallTruth, prediction: dict, stem: str = "",
         n_shifted=sum(s != 0 for s in m.shift),
         n_unmatched_replace=n_unmatched_replace,
         false_lattice=bool(false_lattice), labels=labels, error=prediction.get("error"),
+        n_pred_in_blocks=len(in_blocks), n_pred_in_blocks_matched=sum(i in matched_pred for i in in_blocks),
         pairs=m.pairs, counted=tuple(counted),
     )
 
@@ -217,7 +225,7 @@ def summarize_scores(scores: list[PhotoScore], *, by_tag: bool = True) -> dict:
     """
     tot = {k: sum(getattr(s, k) for s in scores) for k in (
         "n_truth", "n_truth_matched", "n_pred", "n_pred_counted", "n_pred_counted_matched",
-        "n_shifted", "n_unmatched_replace")}
+        "n_shifted", "n_unmatched_replace", "n_pred_in_blocks", "n_pred_in_blocks_matched")}
     labels = {label: [sum(s.labels.get(label, [0, 0])[k] for s in scores) for k in (0, 1)] for label in LABELS}
     layouts = {name: sum(s.layout == key for s in scores) for name, key in
                (("wall", "wall"), ("single", "single"), ("none", None))}
@@ -231,6 +239,10 @@ def summarize_scores(scores: list[PhotoScore], *, by_tag: bool = True) -> dict:
             "truth_cells": tot["n_truth"], "truth_matched": tot["n_truth_matched"],
             "predicted_tiles": tot["n_pred"], "predicted_counted": tot["n_pred_counted"],
             "predicted_counted_matched": tot["n_pred_counted_matched"],
+            # Diagnostic: precision over counted tiles inside the annotated blocks only, blind
+            # to tiles a partial annotation left out (and to false lattices beyond the blocks).
+            "precision_in_blocks": _ratio(tot["n_pred_in_blocks_matched"], tot["n_pred_in_blocks"]),
+            "predicted_in_blocks": tot["n_pred_in_blocks"], "predicted_in_blocks_matched": tot["n_pred_in_blocks_matched"],
             "matched_only_with_shift": tot["n_shifted"],
         },
         "decisions": {

@@ -159,6 +159,8 @@ def headline(summary: dict) -> list[tuple[str, str]]:
         ("lattice recall", f"{_fmt(lat['recall'])} ({lat['truth_matched']} of {lat['truth_cells']} truth cells)"),
         ("lattice precision", f"{_fmt(lat['precision'])} ({lat['predicted_counted_matched']} of "
                               f"{lat['predicted_counted']} counted predicted tiles)"),
+        ("precision inside annotated blocks (diagnostic)", f"{_fmt(lat['precision_in_blocks'])} ({lat['predicted_in_blocks_matched']} of "
+                                                            f"{lat['predicted_in_blocks']})"),
         ("matched only with a corner shift", str(lat["matched_only_with_shift"])),
         ("cracked-tile recall", f"{_fmt(dec['cracked_recall'])} ({c['cracked']['replace']} of {c['cracked']['n']})"),
         ("broken-tile recall", f"{_fmt(dec['broken_recall'])} ({c['broken']['replace']} of {c['broken']['n']})"),
