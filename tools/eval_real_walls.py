@@ -5,9 +5,8 @@
 
 Runs the same evaluation as `inspect eval DIR` (``eyehand.evaluate.lattice_runner``) and
 writes ``reports/inspect/real_walls.md`` (``real_walls_<split>.md`` for another split) with
-the headline, per-tag and per-photo tables, plus the summary as JSON beside it. The
-per-photo gallery (drawn photos, some not redistributable) stays in ``--out``. The split of
-a stem comes from ``bench/real_walls/manifest.json`` when it exists (else the folder's
+the headline, per-tag and per-photo tables. ``summary.json`` and the per-photo gallery
+(drawn photos, some not redistributable) stay in ``--out``. The split of a stem comes from ``bench/real_walls/manifest.json`` when it exists (else the folder's
 ``manifest.json``, else the stem hash of docs/splits.md); log every look at ``test`` in
 docs/splits.md.
 """
@@ -15,7 +14,6 @@ docs/splits.md.
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -121,9 +119,6 @@ def main(argv=None) -> int:
     command = "python tools/eval_real_walls.py" + ("" if args.split == "dev" else f" --split {args.split}")
     report.parent.mkdir(parents=True, exist_ok=True)
     report.write_text(report_markdown(summary, command), encoding="utf-8")
-    committed = {k: v for k, v in summary.items() if k != "engine"}
-    committed["dataset"] = {**summary["dataset"], "root": Path(summary["dataset"]["root"]).name}
-    report.with_suffix(".json").write_text(json.dumps(committed, indent=1), encoding="utf-8")
     print("\n".join(targets_table(summary)))
     print(f"report: {report}; gallery: {out / 'index.html'}")
     return 0
