@@ -6,9 +6,9 @@
 Runs the same evaluation as `inspect eval DIR` (``eyehand.evaluate.lattice_runner``) and
 writes ``reports/inspect/real_walls.md`` (``real_walls_<split>.md`` for another split) with
 the headline, per-tag and per-photo tables. ``summary.json`` and the per-photo gallery
-(drawn photos, some not redistributable) stay in ``--out``. The split of a stem comes from ``bench/real_walls/manifest.json`` when it exists (else the folder's
-``manifest.json``, else the stem hash of docs/splits.md); log every look at ``test`` in
-docs/splits.md.
+(drawn photos, some not redistributable) stay in ``--out``. The split of a stem comes
+from ``bench/real_walls/manifest.json`` when it exists (else the folder's ``manifest.json``,
+else the stem hash of docs/splits.md); log every look at ``test`` in docs/splits.md.
 """
 
 from __future__ import annotations
