@@ -675,7 +675,13 @@ def _fit(gray, coarse, Wimg, Himg) -> Grid:
     sign = max(trials, key=lambda s: trials[s])
 
     try:
-        stack = _grid(_refine(g32, H0, i_range, j_range, sign, (0.5, 0.5)), sign, Wimg, Himg)
+        fit = _refine(g32, H0, i_range, j_range, sign, (0.5, 0.5))
+        stack = _grid(fit, sign, Wimg, Himg)
+        # On a rough face (brick) shallow dips make every head-joint line look continuous;
+        # its deep bands still tell a running bond.
+        bonded = [b for head in (0, 1) if (b := _detect_bond(fit[6], fit[3], head)) is not None]
+        if bonded:
+            return _grid(fit, sign, Wimg, Himg, bonded[0])
         if stack.weakest_family_evidence() >= MIN_MEDIAN_EVIDENCE:
             return stack
     except GridNotFound as exc:
