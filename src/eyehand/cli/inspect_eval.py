@@ -9,12 +9,11 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from eyehand.datasets.eval_report import make_gallery, write_report
-from eyehand.datasets.evaluate import DETECTORS, ENGINES, EvalConfig, run_eval, summarize
-from eyehand.datasets.folder import SPLITS, DatasetError, load_folder_dataset
-
+# The library's choices, spelled here so that building the parser imports nothing heavy
+# (tests/cli/test_grammar.py checks they match eyehand.datasets).
+DETECTORS = ("classical", "learned")
+ENGINES = ("local", "dask")
+SPLITS = ("all", "dev", "test")
 #: The shared sets the learned detector was trained on (dev split only).
 TRAINING_SETS = ("crackforest", "masonry_dais", "magnetic_tile")
 
@@ -26,19 +25,21 @@ def add_command(subparsers) -> None:
         description="Evaluate a crack detector on DATASET_DIR (images/ + masks/ paired by "
                     "stem, optional labels.csv). Streams results.jsonl (rerun resumes), "
                     "writes summary.json and index.html into --out.")
-    p.add_argument("dataset_dir", type=Path, metavar="DATASET_DIR")
+    p.add_argument("dataset_dir", type=Path, metavar="DATASET_DIR",
+                   help="folder with images/ and masks/ (paired by stem), optional labels.csv")
     p.add_argument("--tolerance", type=float, default=2.0, help="pixel tolerance τ (default 2)")
-    p.add_argument("--detector", choices=DETECTORS, default="learned",
-                   help="crack detector (default learned)")
+    p.add_argument("--detector", choices=DETECTORS, default="classical",
+                   help="crack detector (default classical, as in inspect run: docs/cli.md)")
     p.add_argument("--threshold", type=float, default=0.5,
                    help="operating point on the score map and image score (default 0.5)")
     p.add_argument("--split", choices=SPLITS, default="all",
                    help="all stems, or the dev/test split of docs/splits.md (default all; "
                         "use test on the shared training sets)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default runs/eval/<dataset>)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="the output folder itself (default runs/eval/<dataset>)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--engine", choices=ENGINES, default="local")
+    p.add_argument("--engine", choices=ENGINES, default="local",
+                   help="local: this machine; dask: a dask.distributed cluster (the dask extra)")
     p.add_argument("--scheduler", default=None,
                    help="address of a running dask.distributed scheduler (--engine dask); "
                         "without it a LocalCluster is started")
@@ -49,7 +50,10 @@ def add_command(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _usage(message: str) -> int:
+def _usage(message: str, args=None) -> int:
+    if args is not None and getattr(args, "parser", None) is not None:
+        args.parser.print_usage(sys.stderr)
+        args.usage_shown = True
     print(f"inspect eval: {message}", file=sys.stderr)
     return 2
 
@@ -82,23 +86,29 @@ def _headline(summary: dict, index: Path) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from eyehand.datasets.eval_report import make_gallery, write_report
+    from eyehand.datasets.evaluate import EvalConfig, run_eval, summarize
+    from eyehand.datasets.folder import DatasetError, load_folder_dataset
+
     if args.workers < 1:
-        return _usage(f"--workers must be >= 1, got {args.workers}")
+        return _usage(f"--workers must be >= 1, got {args.workers}", args)
     if args.limit is not None and args.limit < 1:
-        return _usage(f"--limit must be >= 1, got {args.limit}")
+        return _usage(f"--limit must be >= 1, got {args.limit}", args)
     if args.scheduler and args.engine != "dask":
-        return _usage("--scheduler needs --engine dask")
+        return _usage("--scheduler needs --engine dask", args)
     if args.detector == "classical":
         try:
             importlib.import_module("eyehand.inspect.cracks")
         except ImportError:
-            return _usage("the classical detector (eyehand.inspect.cracks) is not installed")
+            return _usage("the classical detector (eyehand.inspect.cracks) is not installed", args)
     try:
         config = EvalConfig(detector=args.detector, tolerance=args.tolerance,
                             threshold=args.threshold)
         dataset = load_folder_dataset(args.dataset_dir, split=args.split)
     except (DatasetError, ValueError) as exc:
-        return _usage(str(exc))
+        return _usage(str(exc), args)
     if (args.detector == "learned" and dataset.name in TRAINING_SETS
             and args.split != "test"):
         print(f"inspect eval: note: the learned detector was trained on the dev split of "
@@ -116,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
                 resumed += was_resumed
                 bar.update(1)
     except (OSError, ValueError) as exc:
-        return _usage(f"{out}: {exc}")
+        return _usage(f"{out}: {exc}", args)
     wall = time.perf_counter() - t0
     computed = len(results) - resumed
     engine = {"engine": args.engine, "workers": args.workers, "scheduler": args.scheduler,
