@@ -36,9 +36,9 @@ def good_wall(tmp_path_factory):
 
 def test_run_writes_every_output(tmp_path, good_wall, capsys):
     path, wall = good_wall
-    code = main(["run", str(path), "--out", str(tmp_path), "--tile-size-mm", *map(str, wall.tile_size_mm)])
-    assert code == 0
     run = tmp_path / "exp"
+    code = main(["run", str(path), "--out", str(run), "--tile-size-mm", *map(str, wall.tile_size_mm)])
+    assert code == 0
     doc = json.loads((run / "report.json").read_text())
     assert doc["schema_version"] == 1 and doc["eyehand_version"] and doc["config"]["layout"] == "auto"
     (entry,) = doc["images"]
@@ -55,17 +55,36 @@ def test_run_writes_every_output(tmp_path, good_wall, capsys):
 def test_fail_on_crack_and_json(tmp_path, good_wall, capsys):
     path, wall = good_wall
     assert any(t.cracked and t.fully_visible for t in wall.tiles)
-    code = main(["run", str(path), "--out", str(tmp_path), "--json", "--fail-on-crack"])
+    code = main(["run", str(path), "--out", str(tmp_path / "r"), "--json", "--fail-on-crack"])
     assert code == 1
     doc = json.loads(capsys.readouterr().out)
     assert doc["summary"]["replace"] >= 1
 
 
 def test_run_names_number_up(tmp_path):
+    assert next_run_dir(tmp_path).name == "exp"
     (tmp_path / "exp").mkdir()
     (tmp_path / "exp2").mkdir()
-    assert next_run_dir(tmp_path, "exp", False).name == "exp3"
-    assert next_run_dir(tmp_path, "exp", True).name == "exp"
+    assert next_run_dir(tmp_path).name == "exp3"
+
+
+def test_default_out_is_a_new_numbered_folder(tmp_path, good_wall, monkeypatch, capsys):
+    path, _ = good_wall
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(path), "--quiet"]) == 0
+    assert main(["run", str(path), "--quiet"]) == 0
+    assert sorted(p.name for p in (tmp_path / "runs" / "inspect").iterdir()) == ["exp", "exp2"]
+
+
+def test_out_holding_a_run_needs_exist_ok_or_resume(tmp_path, good_wall, capsys):
+    path, _ = good_wall
+    out = tmp_path / "r"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["run", str(path), "--out", str(out), "--exist-ok", "--quiet"]) == 0
+    assert len((out / "results.jsonl").read_text().splitlines()) == 1  # started over
 
 
 def test_usage_errors_exit_2(tmp_path, capsys):
@@ -76,7 +95,7 @@ def test_usage_errors_exit_2(tmp_path, capsys):
 
 
 def test_sample_runs(tmp_path, capsys):
-    assert main(["run", "--sample", "--out", str(tmp_path), "--quiet"]) == 0
+    assert main(["run", "--sample", "--out", str(tmp_path / "exp"), "--quiet"]) == 0
     doc = json.loads((tmp_path / "exp" / "report.json").read_text())
     assert len(doc["images"]) >= 2 and all(e["status"] == "ok" for e in doc["images"])
     assert doc["summary"]["replace"] >= 1
@@ -116,7 +135,7 @@ def test_bad_inputs_each_reported_and_good_ones_processed(open_tmp, good_wall, c
     for p in (tmp_path, d, out):
         p.chmod(0o777)
     names = ["good.jpg", "empty.jpg", "truncated.jpg", "text.jpg", "pixel.png", "bomb.png", "nogrid.jpg", "locked.jpg"]
-    argv = ["run", *[str(d / n) for n in names], str(empty_dir), "--layout", "wall", "--out", str(out), "--quiet"]
+    argv = ["run", *[str(d / n) for n in names], str(empty_dir), "--layout", "wall", "--out", str(out / "exp"), "--quiet"]
     main(["run", str(good), "--out", str(tmp_path / "warm"), "--quiet"])  # import everything first
     # Pillow imports its format plugins lazily; as 'nobody' it could not read them from a
     # root-owned site-packages and would then know only PNG and JPEG for the rest of the session.
@@ -159,8 +178,8 @@ def test_two_workers_give_the_same_report(tmp_path, good_wall):
     d.mkdir()
     for k in range(3):
         (d / f"w{k}.jpg").write_bytes(path.read_bytes())
-    assert main(["run", str(d), "--out", str(tmp_path), "--name", "one", "--quiet"]) == 0
-    assert main(["run", str(d), "--out", str(tmp_path), "--name", "two", "--workers", "2", "--quiet"]) == 0
+    assert main(["run", str(d), "--out", str(tmp_path / "one"), "--quiet"]) == 0
+    assert main(["run", str(d), "--out", str(tmp_path / "two"), "--workers", "2", "--quiet"]) == 0
     strip = lambda doc: [{k: v for k, v in e.items() if k != "seconds"} for e in doc["images"]]
     one = json.loads((tmp_path / "one" / "report.json").read_text())
     two = json.loads((tmp_path / "two" / "report.json").read_text())
@@ -172,6 +191,7 @@ def test_bad_reference_is_a_usage_error(tmp_path, good_wall, capsys):
     path, _ = good_wall
     bad = tmp_path / "ref.jpg"
     bad.write_text("not a photo")
-    assert main(["run", str(path), "--reference", str(bad), "--out", str(tmp_path)]) == 2
+    assert main(["run", str(path), "--reference", str(bad), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert "ref.jpg" in err and "not an image" in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()

@@ -46,16 +46,16 @@ def test_ik_unreachable_says_why_and_bad_input_is_a_usage_error(capsys):
 
 
 def test_maps_writes_a_figure(capsys, tmp_path):
-    code, out, _ = run(capsys, "arm", "maps", "--n", "15", "--out", str(tmp_path), "--json")
+    code, out, _ = run(capsys, "arm", "maps", "--n", "15", "--plots", str(tmp_path), "--json")
     data = json.loads(out)
     assert code == 0 and (tmp_path / "workspace_maps.png").stat().st_size > 1000
     assert {m["plane"] for m in data["maps"]} == {"xy", "xz"}
 
 
 def test_track_json_and_plot(capsys, tmp_path):
-    png = tmp_path / "track.png"
+    png = tmp_path / "track_ctc_pinocchio_wall.png"
     code, out, _ = run(capsys, "arm", "track", "--controller", "ctc", "--scenario", "wall",
-                       "--payload-kg", "0", "--plot", str(png), "--json")
+                       "--payload-kg", "0", "--plots", str(tmp_path), "--json")
     data = json.loads(out)["result"]
     assert code == 0 and png.exists()
     assert data["controller"] == "ctc" and data["payload_kg"] == 0.0

@@ -14,7 +14,7 @@ def run(capsys, *argv):
 
 def test_json_report(capsys, tmp_path):
     rc, out, _ = run(capsys, "--law", "ibvs", "--start", "0.04,-0.02,0.3,0,0,0", "--gain", "2", "--dt", "0.05",
-                     "--json", "--out", str(tmp_path))
+                     "--json", "--plots", str(tmp_path))
     d = json.loads(out)
     assert rc == 0 and d["converged"] and d["final_error"] < 1e-6
     assert len(d["trajectory"]) == d["iterations"] + 1
@@ -61,7 +61,7 @@ def test_servo_arm_bad_tile(capsys):
 
 
 def test_start_out_of_view_stops_with_strict_json(capsys, tmp_path):
-    rc, out, _ = run(capsys, "--start", "0.2,0,0.3,0,0,0", "--json", "--out", str(tmp_path))
+    rc, out, _ = run(capsys, "--start", "0.2,0,0.3,0,0,0", "--json", "--plots", str(tmp_path))
     d = json.loads(out, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
     assert rc == 1 and d["iterations"] == 0 and d["final_error"] is None
     assert "left the 640x480 image" in d["stop_reason"] and d["plots"] == []

@@ -1,7 +1,8 @@
 """``eyehand arm move | home | calibrate | ports``: the same commands on every backend.
 
-Units at this edge: joint angles in radians, or degrees with ``--deg``; speeds likewise per
-second. Exit codes: 0 done, 1 the arm or link failed (one message, servos left holding or
+Units at this edge: joint angles in degrees (speeds in deg/s), as in every eyehand
+command; ``--rad`` takes and prints radians instead. Degrees are the default because the
+numbers that work in ``arm fk`` must not send a real servo to its limits here. Exit codes: 0 done, 1 the arm or link failed (one message, servos left holding or
 relaxed), 2 bad input, 130 Ctrl-C.
 """
 
@@ -37,7 +38,8 @@ def _positive(text: str) -> float:
 
 
 def _common(p, port_required_help: str) -> None:
-    p.add_argument("--backend", choices=BACKENDS, default="kinematic")
+    p.add_argument("--backend", choices=BACKENDS, default="kinematic",
+                   help="kinematic or pybullet simulation, or servos on a serial port (default kinematic)")
     p.add_argument("--port", default=None, help=port_required_help)
     p.add_argument("--calibration", default=None, metavar="TOML",
                    help="servo calibration file (default ~/.config/eyehand/BACKEND.toml if it "
@@ -47,6 +49,15 @@ def _common(p, port_required_help: str) -> None:
     p.add_argument("--relax-on-fault", action="store_true",
                    help="after a fault or Ctrl-C turn the servos off instead of holding")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    units = p.add_mutually_exclusive_group()
+    units.add_argument("--rad", action="store_true",
+                       help="angles (and speeds per second) in radians instead of degrees")
+    units.add_argument("--deg", action="store_true", help="angles in degrees (the default; accepted for old scripts)")
+
+
+def _scale(args) -> float:
+    """Radians per unit of the angles on the command line."""
+    return 1.0 if args.rad else math.pi / 180
 
 
 def add_commands(subparsers) -> None:
@@ -58,11 +69,10 @@ def add_commands(subparsers) -> None:
         "clamped to the joint limits by the backend; the result says what was sent.")
     _common(move, port_help)
     move.add_argument("--joints", type=_numbers, required=True, metavar="Q1,Q2,Q3,Q4,Q5",
-                      help="shoulder_pan, shoulder_lift, elbow_flex, wrist_flex, wrist_roll")
-    move.add_argument("--deg", action="store_true", help="--joints, --speed, --gripper in degrees")
+                      help="shoulder_pan, shoulder_lift, elbow_flex, wrist_flex, wrist_roll (deg)")
     move.add_argument("--speed", type=_positive, default=None,
-                      help="speed limit (rad/s, or deg/s with --deg; default the backend's)")
-    move.add_argument("--gripper", type=float, default=None, help="gripper opening (rad or deg)")
+                      help="speed limit (deg/s; default the backend's)")
+    move.add_argument("--gripper", type=float, default=None, help="gripper opening (deg)")
     move.set_defaults(func=_run_move)
 
     home = subparsers.add_parser("home", help="move slowly to the start pose",
@@ -76,7 +86,7 @@ def add_commands(subparsers) -> None:
         description="For each servo: jog it (firmata) or move it by hand with torque off (feetech) "
         "until the joint is at its zero, then confirm. Keys (then Enter): + / - small step, "
         "++ / -- big step, empty line = this is zero, s = skip, q = quit without saving.")
-    cal.add_argument("--backend", choices=SERIAL_BACKENDS, required=True)
+    cal.add_argument("--backend", choices=SERIAL_BACKENDS, required=True, help="the servo bus to zero")
     cal.add_argument("--port", default=None, help=port_help)
     cal.add_argument("--calibration", default=None, metavar="TOML",
                      help="file to start from (default: as for move)")
@@ -189,7 +199,7 @@ def _run_move(args) -> int:
 
     from eyehand.robot import model
 
-    scale = math.pi / 180 if args.deg else 1.0
+    scale = _scale(args)
     q = np.array(args.joints) * scale
     speed = args.speed * scale if args.speed else None
 
@@ -198,7 +208,7 @@ def _run_move(args) -> int:
         gripper = arm.set_gripper(args.gripper * scale) if args.gripper is not None else None
         _settle(arm, sent, speed)
         final = arm.read_joints()
-        return {"unit": "deg" if args.deg else "rad", "joint_names": list(model.JOINT_NAMES),
+        return {"unit": "rad" if args.rad else "deg", "joint_names": list(model.JOINT_NAMES),
                 "requested": list(q / scale), "sent": list(sent / scale),
                 "final": list(final / scale), "clamped": [bool(c) for c in ~np.isclose(sent, q)],
                 "gripper": None if gripper is None else gripper / scale}
@@ -211,14 +221,16 @@ def _run_home(args) -> int:
 
     from eyehand.robot import model
 
+    scale = _scale(args)
+
     def action(arm):
         cal = getattr(arm, "calibration", None)
         q = np.array(cal.start_pose) if cal is not None else np.zeros(5)
         speed = cal.start_speed if cal is not None else None
         sent = arm.command_joints(q, max_speed=speed)
         _settle(arm, sent, speed)
-        return {"unit": "rad", "joint_names": list(model.JOINT_NAMES), "sent": list(sent),
-                "final": list(arm.read_joints()), "clamped": [False] * 5}
+        return {"unit": "rad" if args.rad else "deg", "joint_names": list(model.JOINT_NAMES),
+                "sent": list(sent / scale), "final": list(arm.read_joints() / scale), "clamped": [False] * 5}
 
     return _execute(args, action, "home")
 

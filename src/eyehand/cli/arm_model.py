@@ -2,7 +2,7 @@
 
 Units at this edge: millimetres and degrees on the command line and in plain output; the
 JSON output keeps SI (m, rad) next to the converted values where both are useful. Vector
-options take comma-separated numbers; write a leading minus as ``--joints=-10,20,30,0,0``.
+options take comma-separated numbers, a leading minus included (``--joints -10,20,30,0,0``).
 """
 
 from __future__ import annotations
@@ -16,6 +16,11 @@ from pathlib import Path
 import numpy as np
 
 SCHEMA_VERSION = 1
+# The library's choices, spelled here so that building the parser needs no Pinocchio
+# (tests/cli/test_grammar.py checks they match eyehand.robot).
+CONTROLLERS = ("pd", "ctc", "smc", "ctc+dob", "smc+dob")
+PLANTS = ("pinocchio", "pybullet")
+SCENARIOS = ("benchmark", "wall")
 
 
 def _vector(n: int, what: str):
@@ -138,7 +143,6 @@ def cmd_ik(args) -> int:
 
 
 def cmd_maps(args) -> int:
-    from eyehand.robot.plots import plot_workspace_maps
     from eyehand.robot.workspace import reachable_workspace, workspace_map
 
     if args.n < 2:
@@ -150,20 +154,24 @@ def cmd_maps(args) -> int:
     maps = [workspace_map(pl, level=level, extent=args.extent / 1e3, n=args.n, pitch=pitch)
             for pl in planes]
     ws = reachable_workspace(20000, seed=0)
-    out = Path(args.out)
-    figure = plot_workspace_maps(maps, out / "workspace_maps.png", ws)
-    payload = {"maps": [m.to_dict() for m in maps], "workspace": ws.to_dict(), "figure": str(figure)}
+    figure = None
+    if args.plots:
+        from eyehand.robot.plots import plot_workspace_maps
+
+        figure = plot_workspace_maps(maps, Path(args.plots) / "workspace_maps.png", ws)
+    payload = {"maps": [m.to_dict() for m in maps], "workspace": ws.to_dict(),
+               "figure": None if figure is None else str(figure)}
     lines = [f"{m.plane}: reachable {m.reachable_fraction:.1%} of the grid, max manipulability "
              f"{d.get('max_manipulability', float('nan')):.4g} at {d.get('max_manipulability_at_m')}, "
              f"mean dexterity {d.get('mean_dexterity', float('nan')):.3f}"
              for m, d in zip(maps, payload["maps"])]
-    lines.append(f"max reach from the shoulder {ws.max_reach_from_shoulder * 1e3:.1f} mm; figure {figure}")
+    lines.append(f"max reach from the shoulder {ws.max_reach_from_shoulder * 1e3:.1f} mm"
+                 + (f"; figure {figure}" if figure else ""))
     _emit(args, payload, lines)
     return 0
 
 
 def cmd_track(args) -> int:
-    from eyehand.robot.plots import plot_tracking
     from eyehand.robot.tracking import run_tracking
 
     if args.payload_kg is not None and not args.payload_kg >= 0:
@@ -176,16 +184,18 @@ def cmd_track(args) -> int:
                        payload_kg=args.payload_kg, gui=args.gui)
     r = run.result
     payload = {"result": r.to_dict()}
-    if args.plot:
-        payload["figure"] = str(plot_tracking(run, Path(args.plot),
-                                              f"{r.controller} on {r.plant}, {r.scenario}"))
+    if args.plots:
+        from eyehand.robot.plots import plot_tracking
+
+        png = Path(args.plots) / f"track_{r.controller}_{r.plant}_{r.scenario}.png"
+        payload["figure"] = str(plot_tracking(run, png, f"{r.controller} on {r.plant}, {r.scenario}"))
     lines = [f"{r.controller} on {r.plant} ({r.scenario}, payload {r.payload_kg} kg): "
              f"RMS {r.rms_deg:.4g} deg, max {r.max_deg:.4g} deg, tool RMS {r.tool_rms_mm:.4g} mm, "
              f"max {r.tool_max_mm:.4g} mm",
              "per joint RMS (deg): " + ", ".join(f"{v:.4g}" for v in r.rms_deg_per_joint),
              "peak torque (N·m): " + ", ".join(f"{v:.3g}" for v in r.peak_torque_nm)
              + ("" if r.torque_limit_respected else "  LIMIT EXCEEDED")]
-    if args.plot:
+    if args.plots:
         lines.append(f"figure {payload['figure']}")
     _emit(args, payload, lines)
     return 0
@@ -193,9 +203,6 @@ def cmd_track(args) -> int:
 
 def add_commands(subparsers) -> None:
     """Add info, fk, ik, maps and track to the ``eyehand arm`` sub-parsers."""
-    from eyehand.robot.controllers import CONTROLLERS
-    from eyehand.robot.tracking import PLANTS, SCENARIOS
-
     def leaf(name, help_, func):
         parser = subparsers.add_parser(name, help=help_, description=help_)
         parser.add_argument("--json", action="store_true", help="print JSON")
@@ -219,22 +226,27 @@ def add_commands(subparsers) -> None:
     ik.add_argument("--seed", type=int, default=0, help="seed of the numeric IK's restarts")
 
     maps = leaf("maps", "manipulability and dexterity maps over the workspace (PNG)", cmd_maps)
-    maps.add_argument("--plane", choices=("xy", "xz", "both"), default="both")
+    maps.add_argument("--plane", choices=("xy", "xz", "both"), default="both",
+                      help="the horizontal X–Y plane, the vertical X–Z plane, or both (default both)")
     maps.add_argument("--level", type=_finite, default=None,
                       help="z of the X–Y plane or y of the X–Z plane (mm); shoulder height / 0")
     maps.add_argument("--extent", type=_finite, default=450.0, help="half-width of the grid (mm)")
-    maps.add_argument("--n", type=int, default=91, help="grid points per side")
+    maps.add_argument("--n", type=int, default=91, help="grid points per side (default 91)")
     maps.add_argument("--pitch", type=_finite, default=None,
                       help="fixed tool pitch (deg); default: best pitch at each point")
-    maps.add_argument("--out", default="reports/arm", help="directory of the figure")
+    maps.add_argument("--plots", default=None, metavar="DIR",
+                      help="write workspace_maps.png into DIR (created); no figure without it")
 
     track = leaf("track", "run a tracking controller on a plant and report its errors", cmd_track)
-    track.add_argument("--controller", choices=CONTROLLERS, default="smc+dob")
-    track.add_argument("--plant", choices=PLANTS, default="pinocchio")
-    track.add_argument("--scenario", choices=SCENARIOS, default="benchmark")
+    track.add_argument("--controller", choices=CONTROLLERS, default="smc+dob",
+                       help="tracking controller (default smc+dob: sliding mode with a disturbance observer)")
+    track.add_argument("--plant", choices=PLANTS, default="pinocchio",
+                       help="simulated arm the controller drives (default pinocchio)")
+    track.add_argument("--scenario", choices=SCENARIOS, default="benchmark",
+                       help="reference trajectory (default benchmark)")
     track.add_argument("--payload-kg", type=_finite, default=None,
                        help="payload at the tool, unknown to the controller (default 0.15)")
     track.add_argument("--gui", action="store_true",
                        help="watch the PyBullet plant in a window (needs a display)")
-    track.add_argument("--plot", default=None, metavar="PNG",
-                       help="write desired vs actual, errors and torques to this file")
+    track.add_argument("--plots", default=None, metavar="DIR",
+                       help="write desired vs actual, errors and torques as a PNG into DIR (created)")

@@ -12,21 +12,20 @@ import importlib
 import sys
 
 from eyehand import __version__
-from eyehand.cli._run import run_command
+from eyehand.cli._run import Parser, attach_parsers, run_command
 
 GROUPS = ("arm", "servo", "juggle")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="eyehand", description="Arm kinematics and control, visual servoing, juggling."
-    )
+    parser = Parser(prog="eyehand", description="Arm kinematics and control, visual servoing, juggling.",
+                    epilog="Exit codes and option grammar: docs/cli.md")
     parser.add_argument("--version", action="version", version=f"eyehand {__version__}")
     sub = parser.add_subparsers(dest="group", metavar="{" + ",".join(GROUPS) + "}")
     sub.required = True
     for group in GROUPS:
         importlib.import_module(f"eyehand.cli.{group}").register(sub)
-    return parser
+    return attach_parsers(parser)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -72,7 +72,8 @@ def register(subparsers) -> None:
         description="Servo a free-flying camera until it sees the tile as from the goal pose. "
         "Poses are the tile's pose in the camera frame, c_T_o: X,Y,Z in metres, θu in degrees.",
     )
-    sim.add_argument("--law", choices=("ibvs", "pbvs"), default="ibvs")
+    sim.add_argument("--law", choices=("ibvs", "pbvs"), default="ibvs",
+                     help="image-based or position-based visual servoing (default ibvs)")
     sim.add_argument("--interaction", choices=("current", "desired", "mean"), default="current",
                      help="IBVS interaction-matrix estimate (default current)")
     sim.add_argument("--pbvs-law", choices=("cd_T_c", "c_T_o"), default="cd_T_c",
@@ -89,11 +90,11 @@ def register(subparsers) -> None:
     sim.add_argument("--dt", type=_positive(float), default=0.05, help="control period in s (default 0.05)")
     sim.add_argument("--tol", type=_positive(float), default=1e-6,
                      help="stop when ‖s − s*‖² (IBVS) or ‖(t, θu)‖² (PBVS) is below (default 1e-6)")
-    sim.add_argument("--max-iter", type=_positive(int), default=1000)
+    sim.add_argument("--max-iter", type=_positive(int), default=1000, help="iteration limit (default 1000)")
     sim.add_argument("--image", choices=("exact", "rendered"), default="exact",
                      help="exact projection, or corners detected in a rendered 640x480 image")
-    sim.add_argument("--out", default=None, metavar="DIR",
-                     help="write features.png, error.png, camera_path.png here")
+    sim.add_argument("--plots", default=None, metavar="DIR",
+                     help="write features.png, error.png, camera_path.png into DIR (created)")
     sim.add_argument("--json", action="store_true", help="print the result as JSON")
     sim.set_defaults(func=_run_sim)
 
@@ -119,7 +120,7 @@ def register(subparsers) -> None:
     arm.add_argument("--gain", type=_positive(float), default=2.0, help="λ in 1/s (default 2)")
     arm.add_argument("--dt", type=_positive(float), default=0.05, help="control period in s (default 0.05)")
     arm.add_argument("--tol", type=_positive(float), default=1e-8, help="stop when ‖s − s*‖² is below (default 1e-8)")
-    arm.add_argument("--max-iter", type=_positive(int), default=400)
+    arm.add_argument("--max-iter", type=_positive(int), default=400, help="iteration limit per start (default 400)")
     arm.add_argument("--json", action="store_true", help="print the result as JSON")
     arm.set_defaults(func=_run_arm)
 
@@ -140,10 +141,10 @@ def _run_sim(args) -> int:
     for w in result.warnings:
         print(f"eyehand servo sim: warning: {w}", file=sys.stderr)
     plots = []
-    if args.out and result.trajectory:
+    if args.plots and result.trajectory:
         from eyehand.servo.plots import plot_servo_result
 
-        plots = [str(p) for p in plot_servo_result(result, args.out)]
+        plots = [str(p) for p in plot_servo_result(result, args.plots)]
     if args.json:
         d = result.to_dict()
         d["plots"] = plots
@@ -239,8 +240,8 @@ def _run_arm(args) -> int:
     else:
         for i, r in enumerate(results):
             if commands[i]:
-                print(f"start {i}: sent {len(commands[i])} joint commands, first "
-                      f"{[round(v, 4) for v in commands[i][0]]}, last {[round(v, 4) for v in commands[i][-1]]} rad")
+                first, last = (np.degrees(commands[i][k]).round(2).tolist() for k in (0, -1))
+                print(f"start {i}: sent {len(commands[i])} joint commands, first {first}, last {last} deg")
             print(f"start {i}: {r.stop_reason} after {r.iterations} iterations; ‖s − s*‖² = {r.final_error:.2e}; "
                   f"camera {1000 * r.position_error:.3f} mm, {math.degrees(r.rotation_error):.3f}° from the pre-pose")
         print(f"{within}/{len(results)} within 2 mm and 1° ({args.backend} backend, {args.law})")

@@ -1,25 +1,43 @@
-"""Inspect many images into one output folder, writing each result as it finishes.
+"""Inspect many images, yielding each result as it finishes, and stopping cleanly.
 
 :func:`collect_inputs` turns files, globs and directories into a list of image paths and
-a list of input problems; :func:`run_batch` yields one result dict per image (in the order
-they finish) after writing its annotated image and mask, using a process pool when
-``workers > 1``. The caller appends each dict to ``results.jsonl`` and writes the reports.
+a list of input problems. :func:`run_batch` yields one :class:`Finished` per image (in the
+order they finish): its report entry and the encoded annotated image and mask, which the
+caller writes (so a worker, local or on another machine, never writes into the run folder
+and an interrupted image leaves no half-written file behind).
+
+Engines: ``local`` runs in this process (``workers=1``) or in a spawn process pool;
+``dask`` runs on a ``dask.distributed`` cluster (a LocalCluster, or the scheduler at
+``scheduler``). Each keeps at most ``2 × workers`` images in flight, so stopping the
+generator (Ctrl-C, SIGTERM, ``close()``) cancels the queued work at once and ends the
+running work: pool workers ignore SIGINT (no traceback from them) and are terminated.
 """
 
 from __future__ import annotations
 
 import glob
-import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import signal
+from concurrent.futures import FIRST_COMPLETED, wait
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from eyehand.inspect.pipeline import InspectConfig, inspect_path
-from eyehand.inspect.report import write_image_outputs
-from eyehand.vision.io import ImageError, load_image
+from eyehand.inspect.pipeline import InspectConfig
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".jp2"}
+ENGINES = ("local", "dask")
+
+
+@dataclass(frozen=True)
+class Finished:
+    """One inspected image: its report entry and its encoded outputs (empty on error)."""
+
+    path: str
+    entry: dict
+    annotated_jpg: bytes | None = None
+    mask_png: bytes | None = None
 
 
 def collect_inputs(specs: Iterable[str]) -> tuple[list[str], list[tuple[str, str]]]:
@@ -73,32 +91,179 @@ def unique_stems(paths: list[str]) -> dict[str, str]:
     return stems
 
 
-def process_one(path: str, config: InspectConfig, out_dir: str, stem: str) -> dict:
-    """Inspect one file and write its annotated image and mask; return its report entry."""
+def process_one(path: str, config: InspectConfig) -> Finished:
+    """Inspect one file; encode its annotated image and mask at the photo's own size."""
+    import cv2
+    import numpy as np
+
+    from eyehand.inspect.pipeline import inspect_path
+    from eyehand.inspect.report import annotate
+    from eyehand.vision.io import ImageError, load_image
+
     result = inspect_path(path, config)
-    if result.status == "ok":
-        try:
-            scale_back = load_image(path)  # annotate at the photo's own size
-        except ImageError:
-            scale_back = None
-        if scale_back is not None:
-            write_image_outputs(Path(out_dir), stem, scale_back, result)
-    return result.to_dict()
+    if result.status != "ok":
+        return Finished(path, result.to_dict())
+    try:
+        photo = load_image(path)  # annotate at the photo's own size
+    except ImageError:
+        return Finished(path, result.to_dict())
+    H, W = photo.shape[:2]
+    mask = result.crack_mask if result.crack_mask is not None else np.zeros((H, W), bool)
+    if mask.shape != (H, W):
+        mask = cv2.resize(mask.astype(np.uint8), (W, H), interpolation=cv2.INTER_NEAREST) > 0
+    ok_a, jpg = cv2.imencode(".jpg", annotate(photo, result), [cv2.IMWRITE_JPEG_QUALITY, 90])
+    ok_m, png = cv2.imencode(".png", mask.astype(np.uint8) * 255)
+    return Finished(path, result.to_dict(), jpg.tobytes() if ok_a else None, png.tobytes() if ok_m else None)
 
 
-def run_batch(paths: list[str], config: InspectConfig, out_dir: Path, stems: dict[str, str], workers: int = 1) -> Iterator[dict]:
-    """Yield each image's report entry as soon as it is finished."""
+def write_outputs(out_dir: Path, stem: str, done: Finished) -> None:
+    """Write ``annotated/<stem>.jpg`` and ``masks/<stem>.png``, each atomically."""
+    for sub, suffix, data in (("annotated", ".jpg", done.annotated_jpg), ("masks", ".png", done.mask_png)):
+        if data is None:
+            continue
+        folder = out_dir / sub
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / f".{stem}{suffix}.tmp"
+        tmp.write_bytes(data)
+        os.replace(tmp, folder / f"{stem}{suffix}")
+
+
+def _failed(path: str, exc: BaseException) -> Finished:
+    # A worker died (out of memory, killed): report the image and go on with the rest.
+    return Finished(path, {"path": path, "status": "error", "error": f"worker failed: {exc}",
+                           "tiles": [], "grid": None})
+
+
+def run_batch(paths: list[str], config: InspectConfig, workers: int = 1, engine: str = "local",
+              scheduler: str | None = None) -> Iterator[Finished]:
+    """Yield each image's :class:`Finished` as soon as it is done.
+
+    Close the generator (or let Ctrl-C end the loop that consumes it, inside a ``with
+    contextlib.closing(...)``) to stop: nothing queued starts, running work is ended.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if engine == "dask":
+        return _dask_batch(paths, config, workers, scheduler)
     if workers <= 1 or len(paths) <= 1:
-        for p in paths:
-            yield process_one(p, config, str(out_dir), stems[p])
-        return
+        return (process_one(p, config) for p in paths)
+    return _pool_batch(paths, config, workers)
+
+
+def _ignore_sigint() -> None:
+    """Pool worker initializer: Ctrl-C is the parent's to handle; SIGTERM (the parent's
+    terminate) keeps its default action, which ends the worker without a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _signals_held():
+    """Block SIGINT and SIGTERM while worker processes are started: a child inherits the
+    mask, so a Ctrl-C during its start-up cannot reach it before it ignores SIGINT; in
+    the parent the signal waits and is delivered as soon as the block is lifted."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _pool_batch(paths, config, workers) -> Iterator[Finished]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
     # spawn, not fork: a child forked after OpenCV started its thread pool can deadlock.
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(process_one, p, config, str(out_dir), stems[p]): p for p in paths}
-        for fut in as_completed(futures):
-            p = futures[fut]
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+    todo = iter(paths)
+    running: dict = {}
+
+    def submit_next() -> None:
+        p = next(todo, None)
+        if p is not None:
+            running[pool.submit(process_one, p, config)] = p
+
+    finished = False
+    try:
+        # The pool starts its processes on the first submits; all of them are in this window.
+        with _signals_held():
+            for _ in range(2 * workers):
+                submit_next()
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                p = running.pop(fut)
+                try:
+                    item = fut.result()
+                except Exception as exc:
+                    item = _failed(p, exc)
+                submit_next()
+                yield item
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:
+            _stop_pool(pool, running)
+
+
+def _stop_pool(pool, running: dict) -> None:
+    """Cancel what is queued and end what runs, now."""
+    for fut in running:
+        fut.cancel()
+    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    processes = list(getattr(pool, "_processes", {}).values()) if terminate is None else []
+    pool.shutdown(wait=False, cancel_futures=True)
+    if terminate is not None:
+        terminate()
+        return
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=1.0)
+        if proc.is_alive():
+            proc.kill()
+
+
+def _dask_batch(paths, config, workers, scheduler) -> Iterator[Finished]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
+                               dashboard_address=None)
+        client = Client(cluster)
+    todo = iter(paths)
+    stream = as_completed()
+    running: dict = {}
+
+    def submit_next() -> None:
+        p = next(todo, None)
+        if p is not None:
+            # pure=False: a rerun recomputes instead of reusing a cached result by key.
+            fut = client.submit(process_one, p, config, pure=False)
+            running[fut] = p
+            stream.add(fut)
+
+    n_slots = 2 * max(workers, len(client.scheduler_info().get("workers", {})) or 1)
+    try:
+        for _ in range(n_slots):
+            submit_next()
+        for fut in stream:
+            p = running.pop(fut)
             try:
-                yield fut.result()
-            except Exception as exc:  # a worker died (e.g. out of memory): report, go on
-                yield {"path": p, "status": "error", "error": f"worker failed: {exc}", "tiles": [], "grid": None}
+                item = fut.result()
+            except Exception as exc:
+                item = _failed(p, exc)
+            submit_next()
+            yield item
+    finally:
+        for fut in running:
+            fut.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()

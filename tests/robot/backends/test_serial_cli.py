@@ -35,7 +35,7 @@ def run(argv, capsys):
 
 
 def test_move_dry_run_prints_the_bytes(capsys):
-    rc, out, err = run(["arm", "move", "--backend", "firmata", "--dry-run",
+    rc, out, err = run(["arm", "move", "--backend", "firmata", "--dry-run", "--rad",
                         "--joints", "0.5,0,0,0,0", "--speed", "10"], capsys)
     assert rc == 0, err
     tx = [bytes.fromhex(line[3:]) for line in out.splitlines() if line.startswith("TX ")]
@@ -88,9 +88,11 @@ def test_bad_input_exit_2(capsys):
 def test_ctrl_c_in_a_real_process_leaves_servos_holding():
     emu = FirmataEmulator()
     url = emu.serve()
-    env = {**os.environ, "XDG_CONFIG_HOME": "/nonexistent"}
+    # This checkout's code, not whichever eyehand the interpreter has installed.
+    src = os.path.join(os.path.dirname(__file__), "..", "..", "..", "src")
+    env = {**os.environ, "XDG_CONFIG_HOME": "/nonexistent", "PYTHONPATH": os.path.abspath(src)}
     proc = subprocess.Popen([sys.executable, "-m", "eyehand.cli", "arm", "move", "--backend",
-                             "firmata", "--port", url, "--joints", "1,1,1,1,1", "--speed", "0.1"],
+                             "firmata", "--port", url, "--rad", "--joints", "1,1,1,1,1", "--speed", "0.1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         deadline = time.monotonic() + 60  # bounds a broken start-up only
