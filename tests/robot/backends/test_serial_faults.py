@@ -46,8 +46,23 @@ def firmata(**kw):
     return emu, trip, arm
 
 
-def feetech(**kw):
-    emu = FeetechEmulator(ids=[s.servo_id for s in FEETECH_CAL.servos])
+class SimClock:
+    """Simulated time, shared by a backend and its emulator: it moves only when the backend
+    sleeps, so the servos travel exactly as far as the commanded steps allow, however
+    loaded the machine is."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        self.t += dt
+
+
+def feetech(emulator_clock=time.monotonic, **kw):
+    emu = FeetechEmulator(ids=[s.servo_id for s in FEETECH_CAL.servos], clock=emulator_clock)
     trip = Trip(emu, 10 ** 9, lambda: None)
     arm = FeetechBackend(trip.server.url, FEETECH_CAL, timeout=1.0, move_to_start=False, **kw)
     arm.connect()
@@ -231,13 +246,17 @@ def test_feetech_random_garbage_ends_cleanly_or_completes():
 
 def test_feetech_ctrl_c_holds_where_it_stopped():
     calls = []
+    clock = SimClock()
 
     def sleep(dt):
         calls.append(dt)
+        clock.sleep(dt)
         if len(calls) == 3:
             raise KeyboardInterrupt
 
-    emu, trip, arm = feetech(sleep=sleep)
+    # In wall-clock time the servos would go on moving while the hold is in flight, by as
+    # much as the machine's load delays it; in simulated time they stop where they were read.
+    emu, trip, arm = feetech(emulator_clock=clock.now, sleep=sleep, clock=clock.now)
     with pytest.raises(KeyboardInterrupt):
         arm.command_joints(np.full(5, 1.5), max_speed=0.5)
     servos = [emu.servos[s.servo_id] for s in FEETECH_CAL.joints]
