@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from eyehand.juggle.config import JugglerConfig
+from eyehand.juggle.identify import exact_identification
 from eyehand.juggle.sim import JuggleSim, SimConfig
 from eyehand.juggle.wind import Anemometer, WindConfig
 
@@ -40,8 +42,16 @@ def test_bad_anemometer():
     assert Anemometer().mean() is None
 
 
+def _sim(config: SimConfig) -> JuggleSim:
+    # The launch wind does not depend on the plant's identification (tests/juggle/
+    # test_identify.py covers that 60 s experiment): the exact one stands in for it.
+    cfg = JugglerConfig()
+    return JuggleSim(config, cfg=cfg, ident=exact_identification(cfg))
+
+
+@pytest.mark.slow  # builds two simulations (PyBullet world, cameras): ~5 s
 def test_the_launch_wind_moves_toward_the_sensor():
-    sim = JuggleSim(SimConfig(duration=1.0, wind=WindConfig("steady", speed=0.5, direction=0.0), anemometer=True))
+    sim = _sim(SimConfig(duration=1.0, wind=WindConfig("steady", speed=0.5, direction=0.0), anemometer=True))
     assert sim._launch_wind() == (0.0, 0.0)  # no reading yet, no mean estimate yet
     for k in range(500):
         sim.anemometer.step(k * 1e-3, (0.5, 0.0, 0.0))
@@ -49,9 +59,10 @@ def test_the_launch_wind_moves_toward_the_sensor():
     # anemometer_gain of the way from the (still zero) mean estimate to the sensor's ~0.5 m/s
     gain = sim.sim.anemometer_gain
     assert w[0] == pytest.approx(gain * sim.anemometer.mean()[0]) and abs(w[0] - gain * 0.5) < 0.03
-    assert JuggleSim(SimConfig(duration=1.0)).anemometer is None
+    assert _sim(SimConfig(duration=1.0)).anemometer is None
 
 
+@pytest.mark.slow  # 100 s of wind at 1 kHz
 def test_the_last_reading_follows_gusts_better_than_a_window_average():
     # on gusts of σ 0.25 m/s and τ 1 s, a 0.4 s average lags the wind of the moment by half
     # its window more than the sensor does: the default, the last sample, is nearer
