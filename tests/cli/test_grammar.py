@@ -156,8 +156,7 @@ def test_building_the_parsers_imports_nothing_heavy():
     code = ("import sys\nfrom eyehand.cli import inspect, main\n{}.build_parser()\n"
             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
     assert _python(code.format("inspect")).stdout.strip() == ""
-    # eyehand's juggle defaults come from eyehand.juggle.config, which needs numpy only.
-    assert _python(code.format("main")).stdout.strip() in ("", "numpy")
+    assert _python(code.format("main")).stdout.strip() == ""
 
 
 @pytest.mark.parametrize("module,argv,extra", [

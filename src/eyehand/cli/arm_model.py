@@ -13,8 +13,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
 SCHEMA_VERSION = 1
 # The library's choices, spelled here so that building the parser needs no Pinocchio
 # (tests/cli/test_grammar.py checks they match eyehand.robot).
@@ -25,6 +23,8 @@ SCENARIOS = ("benchmark", "wall")
 
 def _vector(n: int, what: str):
     def parse(text: str):
+        import numpy as np
+
         try:
             vals = [float(v) for v in text.split(",")]
         except ValueError:
@@ -54,10 +54,14 @@ def _emit(args, payload: dict, lines: list[str]) -> None:
 
 
 def _deg(x) -> list:
+    import numpy as np
+
     return [round(float(v), 6) for v in np.degrees(x)]
 
 
 def cmd_info(args) -> int:
+    import numpy as np
+
     from eyehand.robot import dh, model
 
     payload = {
@@ -95,6 +99,8 @@ def cmd_info(args) -> int:
 
 
 def cmd_fk(args) -> int:
+    import numpy as np
+
     from eyehand.robot import ik_analytic, model
     from eyehand.robot.kinematics import ArmKinematics
 
@@ -119,6 +125,8 @@ def cmd_fk(args) -> int:
 
 
 def cmd_ik(args) -> int:
+    import numpy as np
+
     from eyehand.robot import ik_analytic
     from eyehand.robot.kinematics import ArmKinematics
 

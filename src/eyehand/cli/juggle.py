@@ -12,14 +12,17 @@ from pathlib import Path
 
 
 def _arm_with_travel(args):
-    """The default :class:`JugglerConfig` with ``--tilt-travel-deg`` and ``--pan-travel-deg``;
-    raises ValueError naming the flag that is out of range."""
+    """The default :class:`JugglerConfig` with ``--tilt-travel-deg`` and ``--pan-travel-deg``
+    (an omitted one is filled in on ``args`` with the modelled stage's travel); raises
+    ValueError naming the flag that is out of range."""
     from dataclasses import replace
 
     from eyehand.juggle.config import JugglerConfig
 
     cfg = JugglerConfig()
     for axis, limit in (("tilt", 90), ("pan", 180)):
+        if getattr(args, f"{axis}_travel_deg") is None:
+            setattr(args, f"{axis}_travel_deg", math.degrees(cfg.axis(axis).travel))
         deg = getattr(args, f"{axis}_travel_deg")
         if not 0 < deg < limit:
             raise ValueError(f"--{axis}-travel-deg {deg}: must be in (0, {limit})")
@@ -154,14 +157,14 @@ def _bound(args) -> int:
     for key in ("flight_time", "throw_interval", "separation_deg", "catch_tilt_deg"):
         if getattr(args, key) is None:
             setattr(args, key, getattr(d, key))
-    checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
-              ("--flights", args.flights >= 1, "must be >= 1"),
-              ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
-              ("--catch-tilt-deg", abs(args.catch_tilt_deg) <= args.tilt_travel_deg, "must lie within the tilt travel"))
     try:
         cfg = _arm_with_travel(args)
     except ValueError as e:
         return _usage(str(e))
+    checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
+              ("--flights", args.flights >= 1, "must be >= 1"),
+              ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
+              ("--catch-tilt-deg", abs(args.catch_tilt_deg) <= args.tilt_travel_deg, "must lie within the tilt travel"))
     for flag, ok, why in checks:
         if not ok:
             return _usage(f"{flag} {getattr(args, flag[2:].replace('-', '_'))}: {why}")
@@ -265,9 +268,8 @@ def _summarize(args) -> int:
 
 
 def register(subparsers) -> None:
-    from eyehand.juggle.config import default_pan, default_tilt
-
-    tilt_d, pan_d = math.degrees(default_tilt().travel), math.degrees(default_pan().travel)
+    # Travel defaults (None) are the modelled stage's, filled in by _arm_with_travel: building
+    # the parser imports nothing of the juggler.
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
     sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,bound,summarize,report}")
@@ -301,9 +303,9 @@ def register(subparsers) -> None:
                    help="planner and filter use C_d +10 %% and ignore the wind estimate; run-to-run "
                         "learning on (γ 0.5) — the learning test")
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
-    p.add_argument("--pan-travel-deg", type=float, default=pan_d,
+    p.add_argument("--pan-travel-deg", type=float,
                    help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
-    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d,
+    p.add_argument("--tilt-travel-deg", type=float,
                    help="tilt travel ±, degrees (the report requires 30; the modelled stage turns 45)")
     p.add_argument("--pan-wn", type=float,
                    help="pan PID loop frequency while juggling, rad/s (default 40; the spec table's 150)")
@@ -322,8 +324,8 @@ def register(subparsers) -> None:
     p.add_argument("--throw-interval", type=float, help="throw interval h, s (default: the sim's)")
     p.add_argument("--separation-deg", type=float, help="ball planes' azimuth ±, degrees (default: the sim's)")
     p.add_argument("--catch-tilt-deg", type=float, help="nominal catch tilt, degrees (default: the sim's)")
-    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d, help="tilt travel ±, degrees")
-    p.add_argument("--pan-travel-deg", type=float, default=pan_d, help="pan travel ±, degrees")
+    p.add_argument("--tilt-travel-deg", type=float, help="tilt travel ±, degrees (default the modelled stage's, 45)")
+    p.add_argument("--pan-travel-deg", type=float, help="pan travel ±, degrees (default the modelled stage's, 20)")
     p.add_argument("--capture-mm", type=float, help="catch radius around a seat, mm (default the cup opening, 50)")
     p.add_argument("--wind", default="gusty", choices=("none", "steady", "gusty"), help="wind model (default gusty)")
     p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
