@@ -51,7 +51,8 @@ def _interrupt_after(argv: list[str], out: Path, n_done: int, sig=signal.SIGINT)
     """Run, wait until ``n_done`` images are in results.jsonl, signal the process group."""
     proc = _start(argv)
     deadline = time.monotonic() + 120  # a guard against a hung test, not a timing assertion
-    while _lines(out / "results.jsonl") < n_done:
+    # n_done 0: as soon as the run folder exists, while the pool's workers start up
+    while _lines(out / "results.jsonl") < n_done or not (out / "run.json").exists():
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
             pytest.fail(f"run ended or hung before {n_done} images: {proc.communicate()}")
@@ -83,6 +84,16 @@ def test_signal_stops_the_run_and_keeps_what_is_done(tmp_path, walls, workers, s
     assert annotated == {Path(p).stem for p in reported}
     assert 2 <= doc["done"] < N_IMAGES, "queued work was not cancelled"
     assert not list(out.rglob("*.tmp")), "a half-written file was left behind"
+
+
+@pytest.mark.slow  # a run interrupted before its pool has started
+def test_ctrl_c_while_workers_start_prints_no_traceback(tmp_path, walls):
+    out = tmp_path / "run"
+    code, _, stderr = _interrupt_after(["run", str(walls), "--out", str(out), "--workers", "2", "--quiet"],
+                                       out, n_done=0)
+    assert code == 130 and "Traceback" not in stderr, stderr
+    doc = json.loads((out / "report.json").read_text())
+    assert doc["interrupted"] is True and doc["done"] == _lines(out / "results.jsonl") < N_IMAGES
 
 
 @pytest.mark.slow  # an uninterrupted run, an interrupted one and its resumption

@@ -25,6 +25,7 @@ from eyehand.cli._run import usage_error
 EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED, EXIT_BOTH, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 RUN_SCHEMA_VERSION = 1
 DEFAULT_ROOT = Path("runs") / "inspect"
+WORKER_FAILED = "worker failed"  # the error of an image whose worker died (eyehand.inspect.batch)
 
 
 class UsageError(Exception):
@@ -145,14 +146,19 @@ class RunFolder:
         self.config = InspectConfig(**plan["config"])
         self.order = {p: k for k, p in enumerate(dict.fromkeys([s for s, _ in plan["problems"]] + plan["paths"]))}
         self.out.mkdir(parents=True, exist_ok=True)
-        run_json = {k: v for k, v in plan.items() if k != "out"}
-        _write_atomic(self.out / "run.json", json.dumps(run_json, indent=1))
         jsonl = self.out / "results.jsonl"
         known = set(self.order)
-        self.entries = [e for e in read_finished(jsonl) if e.get("path") in known] if resume else []
+        # A worker that died (killed with its process group, out of memory) is no verdict
+        # on the image: resuming inspects it again.
+        self.entries = [e for e in read_finished(jsonl) if e.get("path") in known
+                        and not str(e.get("error") or "").startswith(WORKER_FAILED)] if resume else []
         self.entries = list({e["path"]: e for e in self.entries}.values())
         self.jsonl = open(jsonl, "a" if resume else "w")
         self.total = len(self.order)
+        self.write_report(interrupted=False)
+        # Last: a folder with run.json always has a report.json that says how far it got.
+        run_json = {k: v for k, v in plan.items() if k != "out"}
+        _write_atomic(self.out / "run.json", json.dumps(run_json, indent=1))
 
     def done_paths(self) -> set[str]:
         return {e["path"] for e in self.entries}
@@ -206,16 +212,17 @@ def cmd_run(args) -> int:
     from eyehand.inspect.batch import run_batch, write_outputs
 
     run = RunFolder(plan, resume=args.resume is not None)
-    done = run.done_paths()
-    for spec, reason in plan["problems"]:
-        if spec not in done:
-            print(f"inspect: {spec}: {reason}", file=sys.stderr)
-            run.record({"path": spec, "status": "error", "error": reason, "grid": None, "tiles": []})
-    todo = [p for p in plan["paths"] if p not in done]
-    bar = tqdm(total=len(plan["paths"]), initial=len(plan["paths"]) - len(todo), unit="img", file=sys.stderr,
-               disable=len(todo) <= 1 or args.quiet, desc="inspect")
     interrupted = False
+    bar = None
     try:
+        done = run.done_paths()
+        for spec, reason in plan["problems"]:
+            if spec not in done:
+                print(f"inspect: {spec}: {reason}", file=sys.stderr)
+                run.record({"path": spec, "status": "error", "error": reason, "grid": None, "tiles": []})
+        todo = [p for p in plan["paths"] if p not in done]
+        bar = tqdm(total=len(plan["paths"]), initial=len(plan["paths"]) - len(todo), unit="img",
+                   file=sys.stderr, disable=len(todo) <= 1 or args.quiet, desc="inspect")
         with closing(run_batch(todo, run.config, workers=args.workers, engine=args.engine,
                                scheduler=args.scheduler)) as stream:
             for item in stream:
@@ -227,7 +234,8 @@ def cmd_run(args) -> int:
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     doc = run.finish(interrupted)
     _print_summary(args, doc, run.out)
     if interrupted:

@@ -152,8 +152,11 @@ def run_batch(paths: list[str], config: InspectConfig, workers: int = 1, engine:
 
 def _ignore_sigint() -> None:
     """Pool worker initializer: Ctrl-C is the parent's to handle; SIGTERM (the parent's
-    terminate) keeps its default action, which ends the worker without a traceback."""
+    terminate) keeps its default action, which ends the worker without a traceback.
+    Both arrive blocked from :func:`_signals_held`: unblock them once SIGINT is ignored
+    (a Ctrl-C still pending from start-up is then discarded)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
 @contextmanager
@@ -172,17 +175,23 @@ def _signals_held():
 def _pool_batch(paths, config, workers) -> Iterator[Finished]:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
     # spawn, not fork: a child forked after OpenCV started its thread pool can deadlock.
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
     todo = iter(paths)
     running: dict = {}
+    lost: list[Finished] = []  # not submitted: the pool broke (a worker was killed)
 
     def submit_next() -> None:
         p = next(todo, None)
-        if p is not None:
+        if p is None:
+            return
+        try:
             running[pool.submit(process_one, p, config)] = p
+        except BrokenProcessPool as exc:
+            lost.extend(_failed(q, exc) for q in (p, *todo))
 
     finished = False
     try:
@@ -200,6 +209,7 @@ def _pool_batch(paths, config, workers) -> Iterator[Finished]:
                     item = _failed(p, exc)
                 submit_next()
                 yield item
+        yield from lost
         finished = True
     finally:
         if finished:
