@@ -11,6 +11,7 @@ import os
 import re
 import signal
 import sys
+import threading
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -83,8 +84,10 @@ def run_command(args, prog: str) -> int:
     SIGTERM is handled as Ctrl-C, so ``kill`` and a closed terminal stop a command the
     same clean way: whatever was finished is kept, and the exit code is 130.
     """
-    previous = signal.getsignal(signal.SIGTERM)
-    if previous in (signal.SIG_DFL, None):
+    # Only the main thread may set handlers; an embedding program's own handler is kept.
+    own = (threading.current_thread() is threading.main_thread()
+           and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)
+    if own:
         signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return int(args.func(args) or 0)
@@ -103,5 +106,5 @@ def run_command(args, prog: str) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     finally:
-        if previous in (signal.SIG_DFL, None):
-            signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)
+        if own:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -156,7 +156,8 @@ def _ignore_sigint() -> None:
     Both arrive blocked from :func:`_signals_held`: unblock them once SIGINT is ignored
     (a Ctrl-C still pending from start-up is then discarded)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    if hasattr(signal, "pthread_sigmask"):  # POSIX
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
 @contextmanager
@@ -164,6 +165,9 @@ def _signals_held():
     """Block SIGINT and SIGTERM while worker processes are started: a child inherits the
     mask, so a Ctrl-C during its start-up cannot reach it before it ignores SIGINT; in
     the parent the signal waits and is delivered as soon as the block is lifted."""
+    if not hasattr(signal, "pthread_sigmask"):  # not POSIX: the initializer alone
+        yield
+        return
     held = {signal.SIGINT, signal.SIGTERM}
     old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
     try:
