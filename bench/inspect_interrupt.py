@@ -35,6 +35,11 @@ def make_walls(folder: Path, n: int) -> None:
         (folder / f"w{k:03d}.jpg").write_bytes(photos[k % 3])
 
 
+def default_sigint() -> None:
+    # A shell starts background jobs with SIGINT ignored, and the child would inherit it.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def lines(path: Path) -> int:
     return len(path.read_text().splitlines()) if path.exists() else 0
 
@@ -43,7 +48,8 @@ def interrupt(src: Path, walls: Path, out: Path, workers: int, after: int, basel
     argv = [sys.executable, "-m", "eyehand.cli.inspect", "run", str(walls), "--workers", str(workers), "--quiet"]
     argv += ["--out", str(out.parent), "--name", out.name] if baseline else ["--out", str(out)]
     proc = subprocess.Popen(argv, env={**os.environ, "PYTHONPATH": str(src)}, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=default_sigint)
     while lines(out / "results.jsonl") < after and proc.poll() is None:
         time.sleep(0.01)
     t0 = time.monotonic()

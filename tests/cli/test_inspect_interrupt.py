@@ -36,11 +36,16 @@ def walls(tmp_path_factory) -> Path:
     return d
 
 
+def _default_sigint() -> None:
+    # pytest run as a background job inherits an ignored SIGINT, and so would the child.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(argv: list[str]) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(SRC)}
     return subprocess.Popen([sys.executable, "-m", "eyehand.cli.inspect", *argv], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
 
 
 def _lines(path: Path) -> int:

@@ -16,6 +16,7 @@ running work: pool workers ignore SIGINT (no traceback from them) and are termin
 from __future__ import annotations
 
 import glob
+import logging
 import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, wait
@@ -278,6 +279,14 @@ def _dask_batch(paths, config, workers, scheduler) -> Iterator[Finished]:
     finally:
         for fut in running:
             fut.cancel()
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        # A LocalCluster's workers may still heartbeat while its scheduler shuts down and
+        # log that as an error with a traceback: nothing the user has to act on.
+        shutdown_log = logging.getLogger("distributed")
+        level = shutdown_log.level
+        shutdown_log.setLevel(logging.CRITICAL)
+        try:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        finally:
+            shutdown_log.setLevel(level)
