@@ -271,7 +271,12 @@ def register(subparsers) -> None:
     # Travel defaults (None) are the modelled stage's, filled in by _arm_with_travel: building
     # the parser imports nothing of the juggler.
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
-    parser.set_defaults(func=lambda args: parser.print_help() or 2)
+    def bare(args) -> int:  # `eyehand juggle` alone: the list of its commands
+        parser.print_help(sys.stderr)
+        args.usage_shown = True
+        return 2
+
+    parser.set_defaults(func=bare)
     sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,bound,summarize,report}")
 
     def cmd(name, func, help_):
