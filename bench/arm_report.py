@@ -64,8 +64,9 @@ def tracking(out: Path, plants) -> str:
              f"{spec.payload_kg} kg at the tool, viscous {spec.viscous} N·m·s/rad, Coulomb "
              f"{spec.coulomb} N·m, tool force {spec.step_force_n} N down from t = {spec.step_time} s "
              f"+ {spec.sine_force_n} N at {spec.sine_force_hz} Hz along x; torque clip ±3 N·m; RMS "
-             f"over t in {list(spec.window)} s. Pinocchio plant: armature {model.ARMATURE} kg·m² "
-             "(known). PyBullet plant: no armature (PyBullet cannot model it), controllers told so.",
+             f"over t in {list(spec.window)} s. Both plants: armature {model.ARMATURE} kg·m² per joint "
+             "(known to the controllers); PyBullet has none of its own, so its plant applies the torque "
+             "that gives (M + A) q̈ = τ − h from PyBullet's own M and h (docs/arm.md).",
              "SMC: boundary layer φ = 0.05 rad/s, H = 0.4 N·m; DOB cutoff 300 rad/s.", "",
              "| plant | scenario | controller | RMS (deg) | max (deg) | tool RMS (mm) | tool max (mm) |"
              " per-joint RMS (deg) | peak torque (N·m) |",
@@ -107,7 +108,29 @@ def tracking(out: Path, plants) -> str:
     lines += ["", "With the STS3215's 4096-tick encoder (one tick = 0.088°) and velocity from "
               "filtered differences (200 rad/s), the observer must be slowed and the error is about "
               "one tick: the sub-0.01° rows need ideal sensing."]
+    lines += sensing_rows(results)
     return _write(out, "tracking", {"results": results}, lines)
+
+
+def sensing_rows(results: list) -> list[str]:
+    """Ideal against real sensing (`--sensing real`), `benchmark` reference, both plants."""
+    lines = ["", "### Sensing (`eyehand arm track --sensing real`)", "",
+             "Real sensing is what an STS3215 gives a 1 kHz loop: positions quantised to 4096 ticks per "
+             "turn, 1 ms old, no velocity. `+dob` differentiates and filters the positions (200 rad/s) and "
+             "observes the disturbance from them (cutoff 50 rad/s); `+eso` is the extended state observer: "
+             "per joint (q, q̇, disturbance acceleration) on the nominal model, poles at 150 rad/s, the delay "
+             "compensated by predicting through the torques already applied.", "",
+             "| plant | sensing | controller | RMS (deg) | max (deg) | tool RMS (mm) | tool max (mm) | "
+             "peak torque (N·m) |", "|---|---|---|---|---|---|---|---|"]
+    cases = [("pinocchio", "ideal", "smc+dob", {}), ("pinocchio", "real", "smc+dob", {"cutoff": 50.0}),
+             ("pinocchio", "real", "ctc+eso", {}), ("pinocchio", "real", "smc+eso", {}),
+             ("pybullet", "ideal", "smc+dob", {}), ("pybullet", "real", "smc+eso", {})]
+    for plant, sensing, ctrl, kw in cases:
+        r = run_tracking(ctrl, plant=plant, sensing=sensing, **kw).result
+        results.append({**r.to_dict(), "case": f"{sensing} sensing"})
+        lines.append(f"| {plant} | {sensing} | {ctrl} | {r.rms_deg:.4g} | {r.max_deg:.4g} | {r.tool_rms_mm:.4g} | "
+                     f"{r.tool_max_mm:.4g} | {max(r.peak_torque_nm):.2f} |")
+    return lines
 
 
 def pick_place(out: Path, n: int) -> str:
@@ -175,18 +198,32 @@ def workspace(out: Path) -> str:
                   lines)
 
 
+#: The report's sections in README order; each writes ``<name>.md`` and ``<name>.json``.
+SECTIONS = ("agreement", "tracking", "pick_place", "torque_budget", "workspace")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="reports/arm")
     ap.add_argument("--samples", type=int, default=1000, help="agreement configurations")
     ap.add_argument("--trials", type=int, default=20, help="pick-and-place trials")
     ap.add_argument("--skip-ik", action="store_true", help="keep the existing ik_benchmark.*")
+    ap.add_argument("--only", choices=tuple(SECTIONS), action="append", default=None,
+                    help="regenerate only this section (repeatable); the others keep their files")
     args = ap.parse_args(argv)
     out = Path(args.out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    parts = [agreement(out, args.samples), tracking(out, ("pinocchio", "pybullet")),
-             pick_place(out, args.trials), torques(out), workspace(out)]
-    if not args.skip_ik:
+    runs = {"agreement": lambda: agreement(out, args.samples),
+            "tracking": lambda: tracking(out, ("pinocchio", "pybullet")),
+            "pick_place": lambda: pick_place(out, args.trials), "torque_budget": lambda: torques(out),
+            "workspace": lambda: workspace(out)}
+    parts = []
+    for name in SECTIONS:
+        if args.only is None or name in args.only:
+            parts.append(runs[name]())
+        elif (out / f"{name}.md").exists():
+            parts.append((out / f"{name}.md").read_text())
+    if not args.skip_ik and args.only is None:
         import arm_ik
 
         arm_ik.main(["--out", str(out)])

@@ -112,7 +112,9 @@ def test_usage_errors_exit_2_and_write_nothing(tmp_path, monkeypatch, capsys):
 
 
 def test_exit_codes_combine(tmp_path, capsys):
-    assert [inspect_run.exit_code(f, c) for f in (False, True) for c in (False, True)] == [0, 1, 3, 4]
+    codes = {(f, g, c): inspect_run.exit_code(f, g, c) for f in (0, 1) for g in (0, 1) for c in (0, 1)}
+    assert codes == {(0, 0, 0): 0, (0, 0, 1): 1, (1, 0, 0): 3, (0, 1, 0): 4,
+                     (1, 0, 1): 13, (0, 1, 1): 14, (1, 1, 0): 3, (1, 1, 1): 13}
     from eyehand.datasets.synthetic import generate_wall
 
     wall = generate_wall(21, image_size=(800, 600), crack_probability=0.5, cols_visible=(4, 4))
@@ -120,7 +122,7 @@ def test_exit_codes_combine(tmp_path, capsys):
     good.write_bytes(wall.jpeg_bytes)
     argv = ["run", str(good), str(tmp_path / "missing.jpg"), "--quiet"]
     assert inspect_cli.main([*argv, "--out", str(tmp_path / "a")]) == 3
-    assert inspect_cli.main([*argv, "--out", str(tmp_path / "b"), "--fail-on-crack"]) == 4
+    assert inspect_cli.main([*argv, "--out", str(tmp_path / "b"), "--fail-on-crack"]) == 13
 
 
 def test_detector_default_is_the_same_in_run_and_eval():
@@ -138,10 +140,11 @@ def test_parser_choices_match_the_library():
     assert (inspect_eval.DETECTORS, inspect_eval.ENGINES, inspect_eval.SPLITS) == (DETECTORS, ENGINES, SPLITS)
     assert RUN_ENGINES == ENGINES
     pytest.importorskip("pinocchio", reason="the arm extra is not installed")
-    from eyehand.robot.controllers import CONTROLLERS
-    from eyehand.robot.tracking import PLANTS, SCENARIOS
+    from eyehand.robot.controllers import CONTROLLERS, OBSERVED_CONTROLLERS
+    from eyehand.robot.tracking import PLANTS, SCENARIOS, SENSING
 
-    assert (arm_model.CONTROLLERS, arm_model.PLANTS, arm_model.SCENARIOS) == (CONTROLLERS, PLANTS, SCENARIOS)
+    assert (arm_model.CONTROLLERS, arm_model.OBSERVED_CONTROLLERS, arm_model.PLANTS, arm_model.SCENARIOS,
+            arm_model.SENSING) == (CONTROLLERS, OBSERVED_CONTROLLERS, PLANTS, SCENARIOS, SENSING)
 
 
 def _python(code: str) -> subprocess.CompletedProcess:

@@ -53,7 +53,7 @@ def test_maps_writes_a_figure(capsys, tmp_path):
 
 
 def test_track_json_and_plot(capsys, tmp_path):
-    png = tmp_path / "track_ctc_pinocchio_wall.png"
+    png = tmp_path / "track_ctc_pinocchio_wall_ideal.png"
     code, out, _ = run(capsys, "arm", "track", "--controller", "ctc", "--scenario", "wall",
                        "--payload-kg", "0", "--plots", str(tmp_path), "--json")
     data = json.loads(out)["result"]

@@ -17,8 +17,10 @@ SCHEMA_VERSION = 1
 # The library's choices, spelled here so that building the parser needs no Pinocchio
 # (tests/cli/test_grammar.py checks they match eyehand.robot).
 CONTROLLERS = ("pd", "ctc", "smc", "ctc+dob", "smc+dob")
+OBSERVED_CONTROLLERS = ("ctc+eso", "smc+eso")
 PLANTS = ("pinocchio", "pybullet")
 SCENARIOS = ("benchmark", "wall")
+SENSING = ("ideal", "real")
 
 
 def _vector(n: int, what: str):
@@ -189,15 +191,15 @@ def cmd_track(args) -> int:
         print("eyehand arm track: --gui needs --plant pybullet", file=sys.stderr)
         return 2
     run = run_tracking(args.controller, plant=args.plant, scenario=args.scenario,
-                       payload_kg=args.payload_kg, gui=args.gui)
+                       payload_kg=args.payload_kg, gui=args.gui, sensing=args.sensing)
     r = run.result
     payload = {"result": r.to_dict()}
     if args.plots:
         from eyehand.robot.plots import plot_tracking
 
-        png = Path(args.plots) / f"track_{r.controller}_{r.plant}_{r.scenario}.png"
+        png = Path(args.plots) / f"track_{r.controller}_{r.plant}_{r.scenario}_{args.sensing}.png"
         payload["figure"] = str(plot_tracking(run, png, f"{r.controller} on {r.plant}, {r.scenario}"))
-    lines = [f"{r.controller} on {r.plant} ({r.scenario}, payload {r.payload_kg} kg): "
+    lines = [f"{r.controller} on {r.plant} ({r.scenario}, {args.sensing} sensing, payload {r.payload_kg} kg): "
              f"RMS {r.rms_deg:.4g} deg, max {r.max_deg:.4g} deg, tool RMS {r.tool_rms_mm:.4g} mm, "
              f"max {r.tool_max_mm:.4g} mm",
              "per joint RMS (deg): " + ", ".join(f"{v:.4g}" for v in r.rms_deg_per_joint),
@@ -246,12 +248,16 @@ def add_commands(subparsers) -> None:
                       help="write workspace_maps.png into DIR (created); no figure without it")
 
     track = leaf("track", "run a tracking controller on a plant and report its errors", cmd_track)
-    track.add_argument("--controller", choices=CONTROLLERS, default="smc+dob",
-                       help="tracking controller (default smc+dob: sliding mode with a disturbance observer)")
+    track.add_argument("--controller", choices=CONTROLLERS + OBSERVED_CONTROLLERS, default="smc+dob",
+                       help="+dob: disturbance observer on measured velocities; +eso: extended state "
+                       "observer with delay compensation, for --sensing real (default smc+dob)")
     track.add_argument("--plant", choices=PLANTS, default="pinocchio",
                        help="simulated arm the controller drives (default pinocchio)")
     track.add_argument("--scenario", choices=SCENARIOS, default="benchmark",
                        help="reference trajectory (default benchmark)")
+    track.add_argument("--sensing", choices=SENSING, default="ideal",
+                       help="ideal: exact instant joint states; real: 4096-tick positions 1 ms old "
+                       "(the STS3215 at 1 kHz) (default ideal)")
     track.add_argument("--payload-kg", type=_finite, default=None,
                        help="payload at the tool, unknown to the controller (default 0.15)")
     track.add_argument("--gui", action="store_true",

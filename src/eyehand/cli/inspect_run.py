@@ -7,7 +7,8 @@ and at the end ``tiles.csv``, ``report.html``, ``annotated/`` and ``masks/``.
 ``--resume`` reads run.json and results.jsonl and inspects only what is missing.
 
 Exit codes (docs/cli.md): 0 done, 1 cracks found with --fail-on-crack, 2 usage error
-(nothing is written), 3 some inputs failed, 4 = 3 and 1 together, 130 interrupted.
+(nothing is written), 3 some inputs failed, 4 some photos show no tile grid, 13 and 14:
+3 or 4 with cracks found under --fail-on-crack, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from pathlib import Path
 
 from eyehand.cli._run import usage_error
 
-EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED, EXIT_BOTH, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
+EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED, EXIT_NO_GRID, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
+CRACKS_TOO = 10  # added to 3 or 4 when --fail-on-crack also found cracks
 RUN_SCHEMA_VERSION = 1
 DEFAULT_ROOT = Path("runs") / "inspect"
 WORKER_FAILED = "worker failed"  # the error of an image whose worker died (eyehand.inspect.batch)
@@ -81,7 +83,8 @@ def _plan_new(args) -> dict:
         except ImageError as exc:
             raise UsageError(f"--reference {exc}") from None
     try:
-        config = InspectConfig(layout=args.layout, tile_size_mm=tuple(args.tile_size_mm),
+        config = InspectConfig(layout=args.layout,
+                               tile_size_mm=tuple(args.tile_size_mm) if args.tile_size_mm else None,
                                reference=args.reference, detector=args.detector)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -182,13 +185,13 @@ class RunFolder:
         _write_atomic(self.out / "report.json", json.dumps(doc, indent=1))
         return doc
 
-    def finish(self, interrupted: bool) -> dict:
+    def finish(self, interrupted: bool, self_contained: bool = False) -> dict:
         from eyehand.inspect.report import write_html, write_tiles_csv
 
         self.jsonl.close()
         doc = self.write_report(interrupted)
         write_tiles_csv(self.out / "tiles.csv", self.entries)
-        write_html(self.out / "report.html", doc, self.plan["stems"])
+        write_html(self.out / "report.html", doc, self.plan["stems"], self_contained=self_contained)
         return doc
 
 
@@ -227,7 +230,9 @@ def cmd_run(args) -> int:
                                scheduler=args.scheduler)) as stream:
             for item in stream:
                 write_outputs(run.out, plan["stems"][item.path], item)
-                if item.entry["status"] != "ok":
+                if item.entry["status"] == "no_grid":
+                    print(f"inspect: {item.path}: {item.entry['layout_note']}", file=sys.stderr)
+                elif item.entry["status"] != "ok":
                     print(f"inspect: {item.path}: {item.entry['error']}", file=sys.stderr)
                 run.record(item.entry)
                 bar.update(1)
@@ -236,20 +241,24 @@ def cmd_run(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    doc = run.finish(interrupted)
+    doc = run.finish(interrupted, self_contained=args.self_contained)
     _print_summary(args, doc, run.out)
     if interrupted:
         print(f"inspect: interrupted; {doc['done']} of {doc['total']} images are in {run.out} "
               f"(inspect run --resume {run.out} carries on)", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return exit_code(doc["summary"]["failed"] > 0, args.fail_on_crack and doc["summary"]["replace"] > 0)
+    s = doc["summary"]
+    return exit_code(s["failed"] > 0, s.get("no_grid", 0) > 0, args.fail_on_crack and s["replace"] > 0)
 
 
-def exit_code(inputs_failed: bool, cracks_flagged: bool) -> int:
-    """0, 1 (cracks with --fail-on-crack), 3 (inputs failed) or 4 (both): docs/cli.md."""
-    if inputs_failed and cracks_flagged:
-        return EXIT_BOTH
-    return EXIT_INPUT_FAILED if inputs_failed else (EXIT_CRACKS if cracks_flagged else EXIT_OK)
+def exit_code(inputs_failed: bool, no_grid: bool, cracks_flagged: bool) -> int:
+    """The exit code of a finished run (docs/cli.md): the worse input condition, 3 (an
+    input failed) before 4 (a photo shows no tile grid), plus 10 when --fail-on-crack
+    found cracks as well; 1 when cracks are all there is to say."""
+    base = EXIT_INPUT_FAILED if inputs_failed else (EXIT_NO_GRID if no_grid else EXIT_OK)
+    if not cracks_flagged:
+        return base
+    return EXIT_CRACKS if base == EXIT_OK else base + CRACKS_TOO
 
 
 def _print_summary(args, doc: dict, out: Path) -> None:
@@ -263,7 +272,8 @@ def _print_summary(args, doc: dict, out: Path) -> None:
             grid = e["grid"]
             print(f"{e['path']}: {e['layout']} {grid['rows']}x{grid['cols']}, {len(e['tiles'])} tiles, "
                   f"{len(rep)} to replace" + (f" ({' '.join(rep)})" if rep else ""))
-    print(f"{s['images']} images ({s['failed']} failed), {s['tiles']} tiles, {s['replace']} to replace")
+    print(f"{s['images']} images ({s['failed']} failed, {s.get('no_grid', 0)} with no tile grid), "
+          f"{s['tiles']} tiles, {s['replace']} to replace")
     print(f"results: {out}/report.html  (report.json, tiles.csv, annotated/, masks/)")
 
 
@@ -305,8 +315,10 @@ def add_command(sub) -> None:
     run.add_argument("--layout", choices=("auto", "wall", "single"), default="auto",
                      help="wall: find the tile grid (error if none); single: the whole image is one tile; "
                           "auto (default): the grid when one is found")
-    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=(100.0, 100.0), metavar=("W", "H"),
-                     help="tile face size for mm measurements (default 100 100)")
+    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=None, metavar=("W", "H"),
+                     help="tile face size for mm measurements (W along the rows; turned if the photo shows it "
+                          "the other way). Without it, mm are against an assumed 100 mm side, marked mm_assumed, "
+                          "and lengths are also given in tile sides")
     run.add_argument("--reference", metavar="PHOTO",
                      help="photo of a known-good tile for MSE/PSNR (default: the median tile)")
     run.add_argument("--detector", choices=("classical", "learned"), default="classical",
@@ -320,4 +332,6 @@ def add_command(sub) -> None:
                      help="address of a running dask scheduler (tcp://host:8786) with --engine dask; "
                           "without it a LocalCluster of --workers is started")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--self-contained", action="store_true",
+                     help="embed the thumbnails in report.html (data: URIs), so it shows them on its own")
     run.set_defaults(func=cmd_run)
