@@ -186,12 +186,3 @@ def test_arm_maps_writes_nothing_without_plots(tmp_path, monkeypatch, capsys):
     assert not list(tmp_path.iterdir())
     assert np.isfinite(float(capsys.readouterr().out.split("reachable ")[1].split("%")[0]))
 
-
-def test_eyehand_usage_errors_show_the_usage(capsys):
-    pytest.importorskip("pinocchio", reason="the arm extra is not installed")
-    assert eyehand_cli.main(["arm", "fk", "--joints", "0,0,150,0,0"]) == 2
-    err = capsys.readouterr().err
-    assert "outside the joint limits" in err and "usage: eyehand arm fk" in err
-    assert eyehand_cli.main(["juggle", "flight", "--cd", "2"]) == 2
-    err = capsys.readouterr().err
-    assert "drag coefficient" in err and err.count("usage: eyehand juggle flight") == 1

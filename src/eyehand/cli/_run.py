@@ -52,7 +52,6 @@ def attach_parsers(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 def usage_error(args, message: str) -> int:
     """Print the sub-command's usage and one line naming the problem; return 2."""
     parser = getattr(args, "parser", None)
-    args.usage_shown = True
     if parser is not None:
         parser.print_usage(sys.stderr)
         print(f"{parser.prog}: error: {message}", file=sys.stderr)
@@ -91,11 +90,7 @@ def run_command(args, prog: str) -> int:
     if own:
         signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        code = int(args.func(args) or 0)
-        if code == EXIT_USAGE and not getattr(args, "usage_shown", False) and getattr(args, "parser", None):
-            # A command's own check named the problem on stderr; the usage goes with it.
-            args.parser.print_usage(sys.stderr)
-        return code
+        return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -53,7 +53,6 @@ def add_command(subparsers) -> None:
 def _usage(message: str, args=None) -> int:
     if args is not None and getattr(args, "parser", None) is not None:
         args.parser.print_usage(sys.stderr)
-        args.usage_shown = True
     print(f"inspect eval: {message}", file=sys.stderr)
     return 2
 

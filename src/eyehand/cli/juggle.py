@@ -273,7 +273,6 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
     def bare(args) -> int:  # `eyehand juggle` alone: the list of its commands
         parser.print_help(sys.stderr)
-        args.usage_shown = True
         return 2
 
     parser.set_defaults(func=bare)
