@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from contextlib import closing
 from importlib import resources
 from pathlib import Path
@@ -158,6 +159,7 @@ class RunFolder:
         self.entries = list({e["path"]: e for e in self.entries}.values())
         self.jsonl = open(jsonl, "a" if resume else "w")
         self.total = len(self.order)
+        self._last_write_end = self._last_write_cost = 0.0
         self.write_report(interrupted=False)
         # Last: a folder with run.json always has a report.json that says how far it got.
         run_json = {k: v for k, v in plan.items() if k != "out"}
@@ -166,11 +168,20 @@ class RunFolder:
     def done_paths(self) -> set[str]:
         return {e["path"] for e in self.entries}
 
-    def record(self, entry: dict, interrupted: bool = False) -> None:
+    def record(self, entry: dict) -> None:
+        """Append one finished image to results.jsonl and rewrite report.json.
+
+        The rewrite grows with the run (the whole report each time): it is skipped while
+        less than twice its own last duration has passed since, so on a long run it
+        never takes more than about a third of the time. In a run of photos of ordinary
+        size that is after every image; results.jsonl always is, and :meth:`finish`
+        writes the report last in any case.
+        """
         self.entries.append(entry)
         self.jsonl.write(json.dumps(entry) + "\n")
         self.jsonl.flush()
-        self.write_report(interrupted)
+        if time.monotonic() - self._last_write_end >= 2 * self._last_write_cost:
+            self.write_report(interrupted=False)
 
     def document(self, interrupted: bool) -> dict:
         from eyehand.inspect.report import build_report
@@ -181,8 +192,11 @@ class RunFolder:
         return doc
 
     def write_report(self, interrupted: bool) -> dict:
+        start = time.monotonic()
         doc = self.document(interrupted)
         _write_atomic(self.out / "report.json", json.dumps(doc, indent=1))
+        self._last_write_end = time.monotonic()
+        self._last_write_cost = self._last_write_end - start
         return doc
 
     def finish(self, interrupted: bool, self_contained: bool = False) -> dict:
