@@ -72,10 +72,13 @@ def _strip(doc: dict) -> list[dict]:
 
 
 @pytest.mark.slow  # spawns a run and its pool: ~3-10 s each
-@pytest.mark.parametrize("workers,sig", [(1, signal.SIGINT), (2, signal.SIGINT), (2, signal.SIGTERM)])
-def test_signal_stops_the_run_and_keeps_what_is_done(tmp_path, walls, workers, sig):
+@pytest.mark.parametrize("workers,sig,engine", [(1, signal.SIGINT, "local"), (2, signal.SIGINT, "local"),
+                                                (2, signal.SIGTERM, "local"), (2, signal.SIGINT, "dask")])
+def test_signal_stops_the_run_and_keeps_what_is_done(tmp_path, walls, workers, sig, engine):
+    if engine == "dask":
+        pytest.importorskip("distributed", reason="the dask extra is not installed")
     out = tmp_path / "run"
-    argv = ["run", str(walls), "--out", str(out), "--workers", str(workers), "--quiet"]
+    argv = ["run", str(walls), "--out", str(out), "--workers", str(workers), "--engine", engine, "--quiet"]
     code, _, stderr = _interrupt_after(argv, out, n_done=2, sig=sig)
     assert code == 130, stderr
     assert "Traceback" not in stderr

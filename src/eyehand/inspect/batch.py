@@ -19,6 +19,7 @@ import glob
 import logging
 import os
 import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -161,6 +162,15 @@ def _ignore_sigint() -> None:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
+def dask_setup(service) -> None:
+    """Dask's preload hook, run in each nanny and worker of the LocalCluster that
+    ``--engine dask`` starts: Ctrl-C is the inspect run's to handle, as in the pool."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Its workers' warnings when a stop cancels their tasks are not the user's business.
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+
+
 @contextmanager
 def _signals_held():
     """Block SIGINT and SIGTERM while worker processes are started: a child inherits the
@@ -169,8 +179,7 @@ def _signals_held():
     if not hasattr(signal, "pthread_sigmask"):  # not POSIX: the initializer alone
         yield
         return
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         yield
     finally:
@@ -249,8 +258,10 @@ def _dask_batch(paths, config, workers, scheduler) -> Iterator[Finished]:
     if scheduler:
         client = Client(scheduler)
     else:
+        # The preload (dask_setup below) makes the cluster's nannies and workers leave a
+        # Ctrl-C to this process: no KeyboardInterrupt traceback from each of them.
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
-                               dashboard_address=None)
+                               dashboard_address=None, preload=[__name__], preload_nanny=[__name__])
         client = Client(cluster)
     todo = iter(paths)
     stream = as_completed()
