@@ -69,9 +69,8 @@ def _open(browser, html_path: Path):
 def run(photos, tmp_path_factory):
     """One ``inspect run --self-contained``, plus the same report written with file links
     (``linked.html``, beside it) to test both kinds of page from one inspection."""
-    out = tmp_path_factory.mktemp("runs")
-    assert main(["run", str(photos), "--out", str(out), "--quiet", "--self-contained"]) == 0
-    run = out / "exp"
+    run = tmp_path_factory.mktemp("runs") / "exp"
+    assert main(["run", str(photos), "--out", str(run), "--quiet", "--self-contained"]) == 0
     doc = json.loads((run / "report.json").read_text())
     paths = [e["path"] for e in doc["images"]]
     write_html(run / "linked.html", doc, unique_stems(paths))

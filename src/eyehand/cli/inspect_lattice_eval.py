@@ -14,14 +14,11 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from eyehand.evaluate.lattice import MATCH_TOLERANCE
-from eyehand.evaluate.lattice_report import build_summary, headline, write_gallery, write_index, write_summary
-from eyehand.evaluate.lattice_runner import LatticeDatasetError, load_lattice_dataset, run_lattice_eval
-from eyehand.inspect.pipeline import LAYOUTS, InspectConfig
-
 DEFAULT_DETECTOR = "classical"  # as in ``inspect run``
+# The library's values, spelled here so that building the parser imports nothing heavy
+# (tests/cli/test_grammar.py checks they match eyehand.inspect and eyehand.evaluate).
+LAYOUTS = ("auto", "wall", "single")
+MATCH_TOLERANCE = 0.2
 
 
 def _positive(text: str) -> float:
@@ -55,6 +52,12 @@ def _usage(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from eyehand.evaluate.lattice_report import build_summary, headline, write_gallery, write_index, write_summary
+    from eyehand.evaluate.lattice_runner import LatticeDatasetError, load_lattice_dataset, run_lattice_eval
+    from eyehand.inspect.pipeline import InspectConfig
+
     if args.workers < 1:
         return _usage(f"--workers must be >= 1, got {args.workers}")
     if args.limit is not None and args.limit < 1:

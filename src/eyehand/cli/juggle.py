@@ -12,14 +12,17 @@ from pathlib import Path
 
 
 def _arm_with_travel(args):
-    """The default :class:`JugglerConfig` with ``--tilt-travel-deg`` and ``--pan-travel-deg``;
-    raises ValueError naming the flag that is out of range."""
+    """The default :class:`JugglerConfig` with ``--tilt-travel-deg`` and ``--pan-travel-deg``
+    (an omitted one is filled in on ``args`` with the modelled stage's travel); raises
+    ValueError naming the flag that is out of range."""
     from dataclasses import replace
 
     from eyehand.juggle.config import JugglerConfig
 
     cfg = JugglerConfig()
     for axis, limit in (("tilt", 90), ("pan", 180)):
+        if getattr(args, f"{axis}_travel_deg") is None:
+            setattr(args, f"{axis}_travel_deg", math.degrees(cfg.axis(axis).travel))
         deg = getattr(args, f"{axis}_travel_deg")
         if not 0 < deg < limit:
             raise ValueError(f"--{axis}-travel-deg {deg}: must be in (0, {limit})")
@@ -154,14 +157,14 @@ def _bound(args) -> int:
     for key in ("flight_time", "throw_interval", "separation_deg", "catch_tilt_deg"):
         if getattr(args, key) is None:
             setattr(args, key, getattr(d, key))
-    checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
-              ("--flights", args.flights >= 1, "must be >= 1"),
-              ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
-              ("--catch-tilt-deg", abs(args.catch_tilt_deg) <= args.tilt_travel_deg, "must lie within the tilt travel"))
     try:
         cfg = _arm_with_travel(args)
     except ValueError as e:
         return _usage(str(e))
+    checks = (("--capture-mm", args.capture_mm is None or args.capture_mm > 0, "must be positive"),
+              ("--flights", args.flights >= 1, "must be >= 1"),
+              ("--launch-noise-mm", args.launch_noise_mm >= 0, "must be >= 0"),
+              ("--catch-tilt-deg", abs(args.catch_tilt_deg) <= args.tilt_travel_deg, "must lie within the tilt travel"))
     for flag, ok, why in checks:
         if not ok:
             return _usage(f"{flag} {getattr(args, flag[2:].replace('-', '_'))}: {why}")
@@ -265,11 +268,14 @@ def _summarize(args) -> int:
 
 
 def register(subparsers) -> None:
-    from eyehand.juggle.config import default_pan, default_tilt
-
-    tilt_d, pan_d = math.degrees(default_tilt().travel), math.degrees(default_pan().travel)
+    # Travel defaults (None) are the modelled stage's, filled in by _arm_with_travel: building
+    # the parser imports nothing of the juggler.
     parser = subparsers.add_parser("juggle", help="the double-arm ping-pong juggler")
-    parser.set_defaults(func=lambda args: parser.print_help() or 2)
+    def bare(args) -> int:  # `eyehand juggle` alone: the list of its commands
+        parser.print_help(sys.stderr)
+        return 2
+
+    parser.set_defaults(func=bare)
     sub = parser.add_subparsers(dest="juggle_cmd", metavar="{identify,design,flight,track,sim,bound,summarize,report}")
 
     def cmd(name, func, help_):
@@ -279,7 +285,7 @@ def register(subparsers) -> None:
         return p
 
     p = cmd("identify", _identify, "identify DAC→current, friction and inertia on the simulated plant")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise (default 0)")
     cmd("design", _design, "root-locus, PID and LQR designs and the spec table on the nonlinear plant")
     p = cmd("flight", _flight, "ball flight: iterative vs RK4 vs DOP853 against the closed form")
     p.add_argument("--speed", type=float, help="launch speed m/s (omit for the comparison table)")
@@ -287,23 +293,23 @@ def register(subparsers) -> None:
     p.add_argument("--cd", type=float, default=0.47, help="drag coefficient")
     p.add_argument("--dt-ms", type=float, default=1.0, help="integration step, ms")
     p = cmd("track", _track, "ball detector accuracy on synthetic blurred, cluttered frames")
-    p.add_argument("--frames", type=int, default=40)
+    p.add_argument("--frames", type=int, default=40, help="synthetic frames (default 40)")
     p.add_argument("--blur", type=float, default=8.0, help="motion blur, px")
     p.add_argument("--clutter", type=int, default=10, help="distractor objects per frame")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the frames (default 0)")
     p = cmd("sim", _sim, "two-ball juggling in PyBullet with the camera in the loop")
-    p.add_argument("--balls", type=int, default=2, choices=(1, 2))
+    p.add_argument("--balls", type=int, default=2, choices=(1, 2), help="balls in the pattern (default 2)")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
-    p.add_argument("--wind", default="none", choices=("none", "steady", "gusty"))
+    p.add_argument("--wind", default="none", choices=("none", "steady", "gusty"), help="wind model (default none)")
     p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of launches, noise and gusts (default 0)")
     p.add_argument("--biased-model", action="store_true",
                    help="planner and filter use C_d +10 %% and ignore the wind estimate; run-to-run "
                         "learning on (γ 0.5) — the learning test")
     p.add_argument("--gamma", type=float, help="run-to-run gain γ (default 0.3 in the pattern, 0.5 with --biased-model)")
-    p.add_argument("--pan-travel-deg", type=float, default=pan_d,
+    p.add_argument("--pan-travel-deg", type=float,
                    help="pan travel ±, degrees (the report requires 10; the modelled stage turns 20)")
-    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d,
+    p.add_argument("--tilt-travel-deg", type=float,
                    help="tilt travel ±, degrees (the report requires 30; the modelled stage turns 45)")
     p.add_argument("--pan-wn", type=float,
                    help="pan PID loop frequency while juggling, rad/s (default 40; the spec table's 150)")
@@ -322,25 +328,26 @@ def register(subparsers) -> None:
     p.add_argument("--throw-interval", type=float, help="throw interval h, s (default: the sim's)")
     p.add_argument("--separation-deg", type=float, help="ball planes' azimuth ±, degrees (default: the sim's)")
     p.add_argument("--catch-tilt-deg", type=float, help="nominal catch tilt, degrees (default: the sim's)")
-    p.add_argument("--tilt-travel-deg", type=float, default=tilt_d, help="tilt travel ±, degrees")
-    p.add_argument("--pan-travel-deg", type=float, default=pan_d, help="pan travel ±, degrees")
+    p.add_argument("--tilt-travel-deg", type=float, help="tilt travel ±, degrees (default the modelled stage's, 45)")
+    p.add_argument("--pan-travel-deg", type=float, help="pan travel ±, degrees (default the modelled stage's, 20)")
     p.add_argument("--capture-mm", type=float, help="catch radius around a seat, mm (default the cup opening, 50)")
-    p.add_argument("--wind", default="gusty", choices=("none", "steady", "gusty"))
+    p.add_argument("--wind", default="gusty", choices=("none", "steady", "gusty"), help="wind model (default gusty)")
     p.add_argument("--wind-speed", type=float, default=0.5, help="mean wind speed, m/s")
-    p.add_argument("--flights", type=int, default=4800)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--flights", type=int, default=4800, help="flights to sample (default 4800)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the flights and gusts (default 0)")
     p.add_argument("--launch-noise-mm", type=float, default=0.0, help="still-air landing scatter, mm (1 σ)")
     p.add_argument("--gust-forecast", action="store_true",
                    help="launch for the gust at release and its expected decay (a perfect wind estimate)")
     p = cmd("summarize", _summarize, "pool 'sim --json' result files into one table")
-    p.add_argument("files", nargs="+")
-    p.add_argument("--out", help="write markdown here (and .json beside it)")
+    p.add_argument("files", nargs="+", help="result files written by 'juggle sim --json'")
+    p.add_argument("--out", metavar="MD", help="write the markdown to this file (and .json beside it)")
     p.add_argument("--compact", action="store_true",
                    help="rewrite the inputs without their per-flight logs (keeps the scored errors)")
     p.add_argument("--plots", metavar="DIR", help="write each run's prediction-error and landing-miss PNG here")
     p.add_argument("--replay-drops", action="store_true",
                    help="replay each drop with a perfect launch for the exact mean wind (~1 s per drop)")
     p = cmd("report", _report, "regenerate reports/juggle (identification, spec table, flight, tracker, sims)")
-    p.add_argument("--out", default="reports/juggle")
+    p.add_argument("--out", default="reports/juggle", metavar="DIR",
+                   help="the report folder itself (default reports/juggle, the committed one)")
     p.add_argument("--seeds", type=int, default=10, help="gusty-wind simulation seeds (0 to skip)")
     p.add_argument("--duration", type=float, default=600.0, help="seconds per simulation")
