@@ -50,6 +50,8 @@ def add_command(subparsers) -> None:
     p.add_argument("--no-gallery", action="store_true",
                    help="skip the worst-case overlays (they copy dataset pixels)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    from eyehand.cli import inspect_lattice_eval  # its parser part imports nothing heavy
+
     inspect_lattice_eval.add_arguments(p)
     p.set_defaults(func=run)
 
