@@ -31,10 +31,16 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from eyehand.datasets.folder import load_folder_dataset, read_sample
+from crack_augment import photo_augment
+from eyehand.datasets.folder import cv_fold, load_folder_dataset, read_sample
 from eyehand.inspect.learned import CELL, PAD_MULTIPLE, preprocess
 
 DATASETS = ("crackforest", "masonry_dais", "magnetic_tile")
+#: Real cracked-tile photos: no test split of its own, evaluated by 5-fold cross-validation
+#: (:func:`eyehand.datasets.folder.cv_fold`); every stem outside ``--hold-out-fold`` trains.
+CRACKTILE = "cracktile_real"
+#: Resize range of cracktile_real draws (its hand-drawn strokes are 3-8 px wide).
+CRACKTILE_SCALE = (0.6, 1.6)
 WIDTHS = (12, 24, 32, 48)
 #: Extra draw weight of a magnetic_tile class among its defect images (Crack: fewest
 #: pixels, most confused with grinding streaks; Blowhole and Break: the classes a
@@ -99,22 +105,82 @@ class CrackNet(nn.Module):
         return self._up(self.head(d1)), self.cells(s4)
 
 
-def load_dev(root: Path, hold_out_val: bool = False) -> dict[str, list]:
-    """Gray float images (preprocessed), float masks and labels of each dev split.
+#: Convolutions followed by batch norm, in the order the ONNX export lists their fused
+#: weights (the export folds each BatchNorm into the Conv before it).
+FUSED_CONVS = ("enc1.0", "enc1.1", "enc2.0", "enc2.1", "enc3.0", "enc3.1", "enc4.0",
+               "enc4.1", "dec3", "dec2", "dec1", "cells.0")
 
-    With ``hold_out_val`` the magnetic_tile stems of :func:`val_fold` are left out.
+
+def warm_start(model: "CrackNet", onnx_path: Path) -> None:
+    """Load an exported net's weights into ``model`` (same widths).
+
+    The export fused every BatchNorm into its Conv, so each conv_bn block gets the fused
+    kernel and an identity BatchNorm whose shift is the fused bias (running mean 0,
+    variance 1 - eps, scale 1). Training must then keep the BatchNorms in eval mode
+    (:func:`freeze_bn`): the net starts as exactly the exported function.
+    """
+    import onnx
+    from onnx import numpy_helper
+
+    graph = onnx.load(str(onnx_path)).graph
+    init = {i.name: numpy_helper.to_array(i).copy() for i in graph.initializer}
+    fused = [n.input[1:] for n in graph.node if n.op_type == "Conv"
+             and not init.get(n.input[1], np.zeros(0)).shape[2:] == (1, 1)]
+    if len(fused) != len(FUSED_CONVS):
+        raise ValueError(f"{onnx_path}: {len(fused)} 3x3 convs, expected {len(FUSED_CONVS)}")
+    modules = dict(model.named_modules())
+    with torch.no_grad():
+        for name, (w_name, b_name) in zip(FUSED_CONVS, fused):
+            block = modules[name]
+            conv, bn = block[0], block[1]
+            conv.weight.copy_(torch.from_numpy(init[w_name]))
+            bn.weight.fill_(1.0)
+            bn.bias.copy_(torch.from_numpy(init[b_name]))
+            bn.running_mean.zero_()
+            bn.running_var.fill_(1.0 - bn.eps)
+        for name, p in model.named_parameters():
+            if name in init:                      # the 1x1 convs keep their names
+                p.copy_(torch.from_numpy(init[name]))
+
+
+def freeze_bn(model: nn.Module) -> None:
+    """BatchNorms in eval mode (fixed statistics); their scale and shift still train."""
+    for m in model.modules():
+        if isinstance(m, nn.BatchNorm2d):
+            m.eval()
+
+
+def load_dev(root: Path, hold_out_val: bool = False,
+             hold_out_fold: int | None = None) -> dict[str, list]:
+    """Raw uint8 images, float masks and labels of each dev split, and of cracktile_real.
+
+    With ``hold_out_val`` the magnetic_tile stems of :func:`val_fold` are left out; with
+    ``hold_out_fold`` the cracktile_real stems of that cross-validation fold.
     """
     data: dict[str, list] = {}
-    for name in DATASETS:
-        ds = load_folder_dataset(root / name, split="dev")
+    for name in (*DATASETS, CRACKTILE):
+        ds = load_folder_dataset(root / name, split="all" if name == CRACKTILE else "dev")
         pairs = []
         for sample in ds.samples:
             if hold_out_val and name == "magnetic_tile" and val_fold(sample.stem):
                 continue
+            if name == CRACKTILE and hold_out_fold is not None \
+                    and cv_fold(sample.stem) == hold_out_fold:
+                continue
             image, mask = read_sample(sample)
-            pairs.append((preprocess(image), mask.astype(np.float32), sample.label))
+            pairs.append((image, mask.astype(np.float32), sample.label))
         data[name] = pairs
     return data
+
+
+def prepare(pair, rng: np.random.Generator, aug_share: float, grout_p: float,
+            scale: tuple[float, float] | None = None):
+    """Preprocessed float image and mask of one drawn pair, photo-augmented ``aug_share``
+    of the time (on the whole raw image, so the per-image standardisation sees it)."""
+    image, mask, _ = pair
+    if rng.random() < aug_share:
+        image, mask = photo_augment(image, mask, rng, scale=scale, grout_p=grout_p)
+    return preprocess(image), mask
 
 
 def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generator,
@@ -146,11 +212,16 @@ def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generato
 
 
 def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share: float,
-               magnetic_share: float, centre_share: float, hardness: np.ndarray):
+               magnetic_share: float, centre_share: float, hardness: np.ndarray,
+               tile_share: float = 0.0, aug_share: float = 0.0, grout_share: float = 0.0):
     """A batch of augmented crops, and for each the index of its Free tile (or -1).
 
     Free tiles are drawn in proportion to ``hardness`` (hard-negative mining: the tiles
-    whose recent crops drew the strongest false alarms come back more often).
+    whose recent crops drew the strongest false alarms come back more often). A
+    ``tile_share`` of the draws comes from cracktile_real (resized, photo-augmented,
+    synthetic grout ``grout_share`` of the time); synthetic grout also goes onto
+    ``grout_share`` of the Free tiles, with their empty masks: straight regular lines
+    across the crop are not cracks.
     """
     xs, ys, free_idx = [], [], []
     free_pool = [p for p in data["magnetic_tile"] if p[2] == "Free"]
@@ -158,20 +229,26 @@ def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share
     weights = np.array([CLASS_WEIGHT.get(p[2], 1.0) for p in defect_pool])
     weights /= weights.sum()
     p_free = hardness / hardness.sum()
+    tiles = data.get(CRACKTILE, [])
     for _ in range(batch):
         centre, k = False, -1
-        if rng.random() < magnetic_share:
+        u = rng.random()
+        if tiles and u < tile_share:
+            pair = tiles[int(rng.integers(0, len(tiles)))]
+            x, y = prepare(pair, rng, max(aug_share, 0.8), grout_share, CRACKTILE_SCALE)
+        elif u < tile_share + magnetic_share:
             # Magnetic-tile defects are the hardest; half its draws are clean tiles so
             # that the net learns to stay quiet on grinding streaks and crop rims.
             if rng.random() < free_share:
                 k = int(rng.choice(len(free_pool), p=p_free))
-                x, y, _ = free_pool[k]
+                x, y = prepare(free_pool[k], rng, aug_share, grout_share)
             else:
-                x, y, _ = defect_pool[int(rng.choice(len(defect_pool), p=weights))]
+                pair = defect_pool[int(rng.choice(len(defect_pool), p=weights))]
+                x, y = prepare(pair, rng, aug_share, 0.0)
                 centre = rng.random() < centre_share
         else:
             pairs = data[DATASETS[int(rng.integers(0, 2))]]
-            x, y, _ = pairs[int(rng.integers(0, len(pairs)))]
+            x, y = prepare(pairs[int(rng.integers(0, len(pairs)))], rng, aug_share, 0.0)
         cx, cy = random_crop(x, y, size, rng, centre)
         xs.append(cx)
         ys.append(cy)
@@ -365,6 +442,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hold-out-val", action="store_true",
                         help="leave the magnetic_tile validation fold out (recipe choice) "
                              "and score the net on it after training")
+    parser.add_argument("--init", type=Path, default=None, metavar="ONNX",
+                        help="warm start from an exported net (BatchNorm statistics frozen)")
+    parser.add_argument("--hold-out-fold", type=int, default=None, metavar="K",
+                        help="leave cracktile_real fold K (cv_fold) out and score it after")
+    parser.add_argument("--tile-share", type=float, default=0.0,
+                        help="share of draws from cracktile_real")
+    parser.add_argument("--aug-share", type=float, default=0.0,
+                        help="share of draws of the other sets that are photo-augmented")
+    parser.add_argument("--grout-share", type=float, default=0.0,
+                        help="share of cracktile and Free-tile draws given synthetic grout")
     parser.add_argument("--validate", type=Path, default=None, metavar="ONNX",
                         help="only score an exported net on the validation fold")
     args = parser.parse_args(argv)
@@ -383,17 +470,21 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(args.seed)
     assert args.crop % PAD_MULTIPLE == 0
     t0 = time.perf_counter()
-    data = load_dev(args.datasets, args.hold_out_val)
+    data = load_dev(args.datasets, args.hold_out_val, args.hold_out_fold)
     print({k: len(v) for k, v in data.items()}, file=sys.stderr)
 
     hardness = np.ones(sum(p[2] == "Free" for p in data["magnetic_tile"]))
     model = CrackNet()
+    if args.init is not None:
+        warm_start(model, args.init)
     n_params = sum(p.numel() for p in model.parameters())
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
     budget = args.minutes * 60.0
     step, running = 0, None
     t_train = time.perf_counter()
     model.train()
+    if args.init is not None:
+        freeze_bn(model)
     while step < args.max_steps:
         elapsed = time.perf_counter() - t_train
         if elapsed > budget:
@@ -402,7 +493,8 @@ def main(argv: list[str] | None = None) -> int:
         for g in opt.param_groups:
             g["lr"] = args.lr * 0.5 * (1 + np.cos(np.pi * min(1.0, elapsed / budget)))
         x, y, free_idx = draw_batch(data, args.batch, args.crop, rng, args.free_share,
-                                    args.magnetic_share, args.centre_share, hardness)
+                                    args.magnetic_share, args.centre_share, hardness,
+                                    args.tile_share, args.aug_share, args.grout_share)
         loss, hard = loss_fn(model(x), y, args.pos_weight, args.cell_weight,
                              args.neg_weight)
         for i in np.flatnonzero(free_idx >= 0):
@@ -429,6 +521,9 @@ def main(argv: list[str] | None = None) -> int:
         "cell_weight": args.cell_weight, "class_weight": CLASS_WEIGHT,
         "neg_weight": args.neg_weight, "neg_top_share": NEG_TOP_SHARE,
         "hold_out_val": args.hold_out_val, "command": " ".join(sys.argv),
+        "init": None if args.init is None else str(args.init),
+        "hold_out_fold": args.hold_out_fold, "tile_share": args.tile_share,
+        "aug_share": args.aug_share, "grout_share": args.grout_share,
         "train_seconds": round(train_s, 1),
         "head_seconds": round(time.perf_counter() - t_head, 1), **head_meta,
         "total_seconds": round(time.perf_counter() - t0, 1),
@@ -438,6 +533,11 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.hold_out_val:
         meta["validation"] = validate(args.out, args.datasets)
+    if args.hold_out_fold is not None:
+        from crack_cv import fold_sweeps, net_score, _summary
+
+        sweeps = fold_sweeps(args.datasets / CRACKTILE, args.hold_out_fold, net_score(args.out))
+        meta["cracktile_fold"] = _summary(sweeps)
     args.out.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
     print(json.dumps(meta), file=sys.stderr)
     return 0

@@ -27,6 +27,8 @@ SPLITS = ("all", "dev", "test")
 #: One stem in ``TEST_MODULUS`` goes to the held-out test split (about a third).
 TEST_MODULUS = 3
 MASK_THRESHOLD = 128
+#: Folds of :func:`cv_fold` (cross-validation inside a set that has no test split of its own).
+CV_FOLDS = 5
 
 
 class DatasetError(ValueError):
@@ -120,6 +122,16 @@ def split_of(stem: str) -> str:
     """
     digest = hashlib.sha1(stem.encode("utf-8")).digest()
     return "test" if digest[0] % TEST_MODULUS == 0 else "dev"
+
+
+def cv_fold(stem: str, folds: int = CV_FOLDS) -> int:
+    """Cross-validation fold (0 .. ``folds - 1``) of a file stem: third SHA-1 byte mod ``folds``.
+
+    Used for sets evaluated by cross-validation rather than by :func:`split_of`
+    (cracktile_real, docs/splits.md). The third byte is independent of the bytes that
+    :func:`split_of` and the training tool's validation fold read.
+    """
+    return hashlib.sha1(stem.encode("utf-8")).digest()[2] % folds
 
 
 def _list_by_stem(folder: Path, role: str, problems: list[DatasetProblem]) -> dict[str, Path]:
