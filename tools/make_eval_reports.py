@@ -6,7 +6,9 @@ For every dataset and detector this runs ``inspect eval DATASET --split test --n
 into ``runs/eval/<dataset>-<detector>`` and copies summary.json, index.html and the plots
 (no dataset pixels) to ``reports/eval/<dataset>/<detector>/``, runs the dev split too
 (into ``runs/eval/<dataset>-<detector>-dev``, reference numbers only), then writes the
-headline tables ``reports/eval/README.md``. Results in runs/ are resumed (rows are keyed
+headline tables ``reports/eval/README.md``, with the cracktile_real cross-validation table
+from ``reports/eval/cracktile_real/cv.json`` (written by ``tools/crack_cv.py``, which needs
+the five fold nets; see docs/eval.md) when that file exists. Results in runs/ are resumed (rows are keyed
 by the configuration and, for the learned detector, a hash of the shipped weights), so a
 rerun after a change to a detector's code needs ``rm -r runs/eval`` first.
 """
@@ -39,6 +41,31 @@ def headline(summaries: dict) -> list[float | None]:
             summaries["masonry_dais"]["pixel"]["ods_f1"],
             crack(summaries["magnetic_tile"]),
             summaries["magnetic_tile"]["image"]["auroc"]]
+
+
+CV_NAMES = (("learned_cv", "eyehand learned (fold nets)"), ("old_net", "previous learned net"),
+            ("classical", "eyehand classical"), ("frangi", "Frangi vesselness"),
+            ("percentile_canny", "percentile Canny"), ("black_hat", "black-hat"))
+
+
+def cv_lines(path: Path) -> list[str]:
+    """Markdown table of the cracktile_real cross-validation (tools/crack_cv.py output)."""
+    if not path.is_file():
+        return []
+    scores = json.loads(path.read_text())["scores"]
+    n = len(next(iter(scores.values()))["folds"])
+    lines = ["", "## cracktile_real (5-fold cross-validation by stem)", "",
+             "No test split: fold = third SHA-1 byte of the stem mod 5 (docs/splits.md); each",
+             "fold is scored by a net trained with that fold held out (`tools/crack_cv.py`,",
+             "`cracktile_real/cv.json`). ODS F1 at τ = 2 px; pooled = counts of all 100 images.",
+             "", "| detector | " + " | ".join(f"fold {k}" for k in range(n)) + " | pooled |",
+             "|---|" + "---|" * (n + 1)]
+    for key, label in CV_NAMES:
+        if key in scores:
+            row = scores[key]
+            lines.append(f"| {label} | " + " | ".join(f"{f['ods_f1']:.3f}" for f in row["folds"])
+                         + f" | **{row['pooled']['ods_f1']:.3f}** |")
+    return lines
 
 
 def evaluate(args, name: str, detector: str, split: str) -> dict:
@@ -107,6 +134,7 @@ def main() -> int:
                          f"{s['n_evaluated']} | {px['ods_f1']:.3f} | {px['ois_f1']:.3f} | "
                          f"{px['ap']:.3f} | "
                          f"{1000 * s['timing']['detector_seconds_per_image']:.1f} |")
+    lines += cv_lines(reports / "cracktile_real" / "cv.json")
     lines += ["", "Per-class tables, PR curves, F1 against threshold and the confusion matrix",
               "are in each `index.html`; the worst-case overlay gallery is left out here",
               "because it would copy dataset images (run `inspect eval` to get it).", ""]
