@@ -123,6 +123,16 @@ def cross_validate(root: Path, score_fns: dict[str, list]) -> dict:
     return out
 
 
+def _run_meta(net: Path) -> dict | None:
+    """What tools/train_crack_net.py recorded next to a fold net (steps, budget, command)."""
+    meta = net.with_suffix(".json")
+    if not meta.is_file():
+        return None
+    m = json.loads(meta.read_text())
+    return {k: m.get(k) for k in ("command", "steps", "train_seconds", "hold_out_fold",
+                                  "cracktile_fold")}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--datasets", type=Path, default=Path("../shared/datasets"))
@@ -159,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         result = {"schema_version": SCHEMA_VERSION, "tolerance_px": TOLERANCE,
                   "folds": CV_FOLDS, "fold_rule": "sha1(stem)[2] % 5",
                   "nets": [str(p) for p in args.nets],
+                  "fold_runs": [_run_meta(p) for p in args.nets],
                   "scores": cross_validate(root, fns)}
     text = json.dumps(result, indent=2)
     if args.out is not None:

@@ -213,7 +213,8 @@ def random_crop(x: np.ndarray, y: np.ndarray, size: int, rng: np.random.Generato
 
 def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share: float,
                magnetic_share: float, centre_share: float, hardness: np.ndarray,
-               tile_share: float = 0.0, aug_share: float = 0.0, grout_share: float = 0.0):
+               tile_share: float = 0.0, aug_share: float = 0.0, grout_share: float = 0.0,
+               other_grout: bool = False):
     """A batch of augmented crops, and for each the index of its Free tile (or -1).
 
     Free tiles are drawn in proportion to ``hardness`` (hard-negative mining: the tiles
@@ -221,7 +222,8 @@ def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share
     ``tile_share`` of the draws comes from cracktile_real (resized, photo-augmented,
     synthetic grout ``grout_share`` of the time); synthetic grout also goes onto
     ``grout_share`` of the Free tiles, with their empty masks: straight regular lines
-    across the crop are not cracks.
+    across the crop are not cracks. With ``other_grout`` the augmented crackforest and
+    masonry draws get it too (a crack crossing grout, both in one crop).
     """
     xs, ys, free_idx = [], [], []
     free_pool = [p for p in data["magnetic_tile"] if p[2] == "Free"]
@@ -248,7 +250,8 @@ def draw_batch(data, batch: int, size: int, rng: np.random.Generator, free_share
                 centre = rng.random() < centre_share
         else:
             pairs = data[DATASETS[int(rng.integers(0, 2))]]
-            x, y = prepare(pairs[int(rng.integers(0, len(pairs)))], rng, aug_share, 0.0)
+            x, y = prepare(pairs[int(rng.integers(0, len(pairs)))], rng, aug_share,
+                           grout_share if other_grout else 0.0)
         cx, cy = random_crop(x, y, size, rng, centre)
         xs.append(cx)
         ys.append(cy)
@@ -452,6 +455,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="share of draws of the other sets that are photo-augmented")
     parser.add_argument("--grout-share", type=float, default=0.0,
                         help="share of cracktile and Free-tile draws given synthetic grout")
+    parser.add_argument("--other-grout", action="store_true",
+                        help="synthetic grout on augmented crackforest/masonry draws too")
     parser.add_argument("--validate", type=Path, default=None, metavar="ONNX",
                         help="only score an exported net on the validation fold")
     args = parser.parse_args(argv)
@@ -494,7 +499,8 @@ def main(argv: list[str] | None = None) -> int:
             g["lr"] = args.lr * 0.5 * (1 + np.cos(np.pi * min(1.0, elapsed / budget)))
         x, y, free_idx = draw_batch(data, args.batch, args.crop, rng, args.free_share,
                                     args.magnetic_share, args.centre_share, hardness,
-                                    args.tile_share, args.aug_share, args.grout_share)
+                                    args.tile_share, args.aug_share, args.grout_share,
+                                    args.other_grout)
         loss, hard = loss_fn(model(x), y, args.pos_weight, args.cell_weight,
                              args.neg_weight)
         for i in np.flatnonzero(free_idx >= 0):
@@ -524,6 +530,7 @@ def main(argv: list[str] | None = None) -> int:
         "init": None if args.init is None else str(args.init),
         "hold_out_fold": args.hold_out_fold, "tile_share": args.tile_share,
         "aug_share": args.aug_share, "grout_share": args.grout_share,
+        "other_grout": args.other_grout,
         "train_seconds": round(train_s, 1),
         "head_seconds": round(time.perf_counter() - t_head, 1), **head_meta,
         "total_seconds": round(time.perf_counter() - t0, 1),
