@@ -1,7 +1,9 @@
 """The learned crack detector: a small encoder/decoder CNN run through OpenCV's ``cv2.dnn``.
 
 The weights (``data/crack_net.onnx``, trained by ``tools/train_crack_net.py`` on the dev
-splits of the shared crack datasets) ship inside the package; inference needs only OpenCV,
+splits of the shared crack datasets and on the real cracked-tile photos of cracktile_real,
+with phone-photo augmentation and synthetic grout lines as negatives) ship inside the
+package; inference needs only OpenCV,
 which eyehand already depends on. PyTorch and scikit-learn are used for training only.
 
 The net has two heads: per-pixel crack/defect logits at full resolution (the score map)
