@@ -99,3 +99,19 @@ def test_warm_start_reproduces_the_shipped_net():
         outputs, _ = run_net(image, path, outputs=("logits",))
     # Same function, float32 in two engines: probabilities agree to ~1e-6.
     np.testing.assert_allclose(torch.sigmoid(logits).numpy(), outputs["logits"], atol=1e-4)
+
+
+def test_cv_table_lists_each_fold_and_the_pooled_score(tmp_path):
+    import make_eval_reports
+
+    fold = {"ods_f1": 0.25}
+    scores = {"learned_cv": {"folds": [fold] * 5, "pooled": {"ods_f1": 0.5}},
+              "frangi": {"folds": [fold] * 5, "pooled": {"ods_f1": 0.125}}}
+    path = tmp_path / "cv.json"
+    path.write_text(__import__("json").dumps({"scores": scores}))
+    rows = [r for r in make_eval_reports.cv_lines(path) if r.startswith("| eyehand learned")
+            or r.startswith("| Frangi")]
+    assert rows == ["| eyehand learned (fold nets) | " + " | ".join(["0.250"] * 5)
+                    + " | **0.500** |",
+                    "| Frangi vesselness | " + " | ".join(["0.250"] * 5) + " | **0.125** |"]
+    assert make_eval_reports.cv_lines(tmp_path / "absent.json") == []
