@@ -25,12 +25,13 @@ from pathlib import Path
 DATASETS = ("crackforest", "masonry_dais", "magnetic_tile")
 DETECTORS = ("classical", "learned")
 COPY = ("summary.json", "index.html", "pr_curve.png", "f1_threshold.png", "confusion.png")
-# Classical floors and targets from ../shared/datasets/README.md and issue 3.
+# Classical floors from ../shared/datasets/README.md; targets from issue 15 (issue 3 for
+# the Crack class).
 ROWS = (
-    ("crackforest", "ODS F1", 0.55, 0.70),
-    ("masonry_dais", "ODS F1", 0.46, 0.60),
+    ("crackforest", "ODS F1", 0.55, 0.85),
+    ("masonry_dais", "ODS F1", 0.46, 0.77),
     ("magnetic_tile, Crack class", "ODS F1", 0.42, 0.55),
-    ("magnetic_tile, any defect vs Free", "image AUROC", 0.5, 0.90),
+    ("magnetic_tile, any defect vs Free", "image AUROC", 0.5, 0.95),
 )
 
 
