@@ -4,15 +4,17 @@
 
 DIR/images/<stem>.png are symlinks to the shared photos (never copied into the repo) and
 DIR/truth/<stem>.json copies of bench/cracktile_lattice/truth/. Exit 2 with one line when the
-photo folder or a photo is missing.
+photo folder or a photo is missing. Prints the benchmark's counts (images, blocks, cells per label).
 """
 
 from __future__ import annotations
 
 import argparse
 import shutil
-import sys
+from collections import Counter
 from pathlib import Path
+
+from eyehand.datasets.lattice_truth import load_truth
 
 TRUTH = Path(__file__).resolve().parents[1] / "bench" / "cracktile_lattice" / "truth"
 
@@ -36,7 +38,13 @@ def main(argv=None) -> int:
     for p in truths:
         (a.out / "images" / f"{p.stem}.png").symlink_to((a.images / f"{p.stem}.png").resolve())
         shutil.copyfile(p, a.out / "truth" / p.name)
-    print(f"{a.out}: {len(truths)} photos linked, {len(truths)} annotations copied", file=sys.stderr)
+    labels, blocks = Counter(), 0
+    for p in truths:
+        t = load_truth(p)
+        blocks += len(t.blocks)
+        labels.update(c.label for c in t.cells())
+    counts = ", ".join(f"{n} {name}" for name, n in sorted(labels.items()))
+    print(f"{a.out}: {len(truths)} images linked, {blocks} blocks, {sum(labels.values())} cells ({counts})")
     return 0
 
 
