@@ -36,7 +36,7 @@ def test_annotation_is_well_formed(path):
         for c in cells.values():
             # Whole cells lie inside the photo (pixel centres 0..255, half a pixel of slack to the edge).
             assert np.all(c.corners >= -0.5) and np.all(c.corners <= 255.5), (k, c.row, c.col)
-            assert c.side_px >= 8.0  # smaller tiles were not annotated (mosaic skipped)
+            assert c.side_px >= 8.0  # no tile under 8 px was annotated (the mosaic 035 has 11-15 px)
 
 
 def test_the_bench_has_cracked_and_sound_cells():
