@@ -99,7 +99,7 @@ def main(argv=None) -> int:
         ap.add_argument(f"--{name}", nargs="*", default=[], help=f"cells [b:]r,c to mark {name}")
     ap.add_argument("--tags", default="cracked", help="comma-joined tags")
     ap.add_argument("--notes", default="", help="free text")
-    ap.add_argument("--out-png", default="/tmp/ck/a.png", help="drawn check image")
+    ap.add_argument("--out-png", default="/tmp/annotate_cracktile.png", help="drawn check image")
     a = ap.parse_args(argv)
     img = cv2.imread(str(DATA / "images" / f"{a.stem}.png"))
     mask = cv2.imread(str(DATA / "masks" / f"{a.stem}.png"), cv2.IMREAD_GRAYSCALE)
