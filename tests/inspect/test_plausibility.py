@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from eyehand.inspect import inspect_image
-from eyehand.inspect.grid import MAX_MEDIAN_SCATTER, MIN_MEDIAN_EVIDENCE, GridNotFound, find_grid, straight_lines_through
+from eyehand.inspect.grid import MAX_MEDIAN_SCATTER, MIN_LINE_FILL, MIN_MEDIAN_EVIDENCE, GridNotFound, _find_whole, find_grid, straight_lines_through
 
 SIZE, PITCH = 600, 100
 
@@ -70,3 +70,28 @@ def test_a_face_with_a_crack_is_still_one_tile():
     assert straight_lines_through(img) == 0
     r = inspect_image(img)
     assert r.status == "ok" and r.layout == "single" and len(r.tiles) == 1
+
+
+def test_no_lattice_is_reported_across_a_missing_inner_line():
+    # Six vertical grout lines at the 100 px pitch with the third (x = 250) left out: the
+    # walk along the family indexes 0, 1, 3, 4, 5 and line 2 has no band, 5 of 6 <
+    # MIN_LINE_FILL, so the whole photo's lattice is refused. That is what a lattice at half
+    # the tiles' pitch, with a crack on every other "line", looks like. A window on one side
+    # of the gap may still hold a true lattice; no reported tile may span the gap.
+    assert 5 / 6 < MIN_LINE_FILL
+
+    def gap(img, k, a):
+        if k != 250:
+            cv2.line(img, (k, a), (k, a + 10), 90, 5)
+        cv2.line(img, (a, k), (a + 10, k), 90, 5)
+
+    img = _grid(gap)
+    with pytest.raises(GridNotFound, match="1 of its inner grout lines show no band"):
+        _find_whole(img, 1024)  # the whole photo's lattice, before any window is searched
+    try:
+        grid = find_grid(img)
+    except GridNotFound:
+        return
+    for cell in grid.cells():
+        xs = cell.corners[:, 0]
+        assert xs.max() < 250 + 5 or xs.min() > 250 - 5, f"a tile spans the missing line: {xs}"

@@ -545,6 +545,10 @@ def _attempt(gray, max_side, ridges, Wimg, Himg) -> Grid:
 MIN_MEDIAN_EVIDENCE = 0.85
 MAX_MEDIAN_SCATTER = 0.01
 MAX_RESIDUAL_PITCH = 0.05
+#: Share of the lattice lines between the outermost two that must be measured as grout: on
+#: real photos every correct lattice had all of them, each lattice with one missing had
+#: taken a crack or a vein for a joint.
+MIN_LINE_FILL = 0.85
 
 
 def _plausible(grid: Grid) -> Grid:
@@ -556,6 +560,13 @@ def _plausible(grid: Grid) -> Grid:
         raise GridNotFound(f"implausible lattice: grout bands found along only {100 * ev:.0f} % of its lines")
     if sc > MAX_MEDIAN_SCATTER:
         raise GridNotFound(f"implausible lattice: its lines are not straight bands (scatter {100 * sc:.1f} % of the pitch)")
+    ax = np.asarray(grid.line_axis)
+    for a, (k0, k1) in ((0, grid.i_range), (1, grid.j_range)):
+        if len(ax) == len(grid.line_evidence) and (ax == a).sum() < MIN_LINE_FILL * (k1 - k0 + 1):
+            # Grout lines between the outermost ones missing: the pitch is a crack's or a
+            # vein's (a lattice at half the tiles' pitch), not the joints'.
+            raise GridNotFound(f"implausible lattice: {k1 - k0 + 1 - (ax == a).sum()} of its inner grout lines "
+                               "show no band")
     if grid.residual_px > MAX_RESIDUAL_PITCH * pitch:
         raise GridNotFound(f"implausible lattice: line crossings {grid.residual_px:.1f} px off one lattice")
     return grid
