@@ -1,0 +1,325 @@
+"""Fine lattice fit: every grout line re-measured at full resolution from intensity profiles
+across it (band centre and width at half contrast, sub-pixel), refitted, the homography
+re-estimated from their crossings; polarity and running bond decided from where the bands
+show."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from eyehand.inspect.grid_coarse import _intersections
+from eyehand.inspect.lattice import Grid, GridNotFound
+
+#: Median share of a family's lines along which a grout band must show (see grid.py).
+MIN_MEDIAN_EVIDENCE = 0.85
+
+
+def _profiles(gray_f32, H, fixed_axis, k, span, step_px, half_len, per_cell=5):
+    """Sample intensity profiles across lattice line ``fixed_axis = k``.
+
+    Returns sample points (N, 2), unit normals (N, 2), profiles (N, S), offsets (S,).
+    """
+    lat, d_lat = _line_samples(fixed_axis, k, span, per_cell)
+    p = _apply(H, lat)
+    q = _apply(H, lat + 1e-3 * d_lat)
+    n = q - p
+    with np.errstate(invalid="ignore", divide="ignore"):  # beyond the horizon: NaN, dropped later
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+    offs = np.arange(-half_len, half_len + 1e-9, step_px)
+    # x and y apart: an (N, S, 2) broadcast with a length-2 inner axis is several times slower.
+    mx = (p[:, 0:1] + offs[None, :] * n[:, 0:1]).astype(np.float32)
+    my = (p[:, 1:2] + offs[None, :] * n[:, 1:2]).astype(np.float32)
+    # cv2.remap's maps are images, at most SHRT_MAX (32767) a side: long lines go in chunks.
+    prof = np.concatenate([
+        cv2.remap(gray_f32, mx[a : a + MAX_REMAP], my[a : a + MAX_REMAP], cv2.INTER_LINEAR,
+                  borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        for a in range(0, len(mx), MAX_REMAP)]) if len(mx) else np.zeros((0, len(offs)), np.float32)
+    return p, n, prof, offs
+
+
+MAX_REMAP = 30000
+
+
+def _line_samples(fixed_axis, k, span, per_cell):
+    """Lattice points along line ``fixed_axis = k``, ``per_cell`` per cell of ``span``,
+    and the lattice direction across the line."""
+    a, b = span
+    ts = (np.arange(a, b, 1.0)[:, None] + np.linspace(0.2, 0.8, per_cell)[None, :]).ravel()
+    if fixed_axis == 0:
+        return np.column_stack([np.full_like(ts, k), ts]), np.array([1.0, 0.0])
+    return np.column_stack([ts, np.full_like(ts, k)]), np.array([0.0, 1.0])
+
+
+def _apply(H, pts):
+    q = np.column_stack([pts, np.ones(len(pts))]) @ H.T
+    return q[:, :2] / q[:, 2:]
+
+
+def _band_edges(prof: np.ndarray, offs: np.ndarray, sign: float):
+    """Left/right half-contrast crossings of the grout band in each profile (sub-pixel)."""
+    Q = sign * prof
+    S = Q.shape[1]
+    ends = np.concatenate([Q[:, : S // 6], Q[:, S - S // 6 :]], axis=1)
+    # Profiles that run off the image (NaN there): the median of the rest.
+    tile_level = _nanmedian_rows(ends)
+    c0, c1 = S // 3, S - S // 3
+    core = Q[:, c0:c1]
+    kpk = np.argmax(np.where(np.isnan(core), -np.inf, core), axis=1) + c0
+    peak = Q[np.arange(len(Q)), kpk]
+    half = 0.5 * (tile_level + peak)
+    idx = np.arange(S)[None, :]
+    below = Q < half[:, None]
+    left = np.where(below & (idx < kpk[:, None]), idx, -1).max(axis=1)
+    right = np.where(below & (idx > kpk[:, None]), idx, S).min(axis=1)
+    ok = (left >= 0) & (right < S) & ((peak - tile_level) > 10) & np.isfinite(tile_level)
+    r = np.arange(len(Q))
+    li = np.clip(left, 0, S - 2)
+    ri = np.clip(right, 1, S - 1)
+    step = offs[1] - offs[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fl = (half - Q[r, li]) / (Q[r, li + 1] - Q[r, li])
+        fr = (Q[r, ri - 1] - half) / (Q[r, ri - 1] - Q[r, ri])
+    sl = offs[li] + np.clip(fl, 0, 1) * step
+    sr = offs[ri - 1] + np.clip(fr, 0, 1) * step
+    ok &= np.isfinite(sl) & np.isfinite(sr)
+    # Band depth relative to the faces' brightness: the same grout reads the same in shade.
+    with np.errstate(invalid="ignore", divide="ignore"):
+        contrast = (peak - tile_level) / np.maximum(np.abs(tile_level), 16.0)
+    return sl, sr, ok, contrast
+
+
+def _nanmedian_rows(a: np.ndarray) -> np.ndarray:
+    """``np.nanmedian(a, axis=1)`` (NaN for an all-NaN row) by one sort: NaNs sort last."""
+    if a.shape[1] == 0:
+        return np.full(len(a), np.nan)
+    a = np.sort(a, axis=1)
+    n = (~np.isnan(a)).sum(axis=1)
+    r = np.arange(len(a))
+    lo = a[r, np.maximum(n - 1, 0) // 2]
+    hi = a[r, n // 2 - (n == 0)]
+    return np.where(n > 0, 0.5 * (lo + hi), np.nan)
+
+
+def _fit_line(points: np.ndarray) -> np.ndarray | None:
+    """Robust total-least-squares line through points, as homogeneous (a, b, c)."""
+    if len(points) < 3:
+        return None
+    keep = np.ones(len(points), bool)
+    for _ in range(3):
+        vx, vy, x0, y0 = cv2.fitLine(points[keep].astype(np.float32), cv2.DIST_L2, 0, 1e-3, 1e-3).ravel()
+        line = np.array([vy, -vx, vx * y0 - vy * x0], float)
+        d = np.abs(points @ line[:2] + line[2])
+        thr = max(0.75, 3.0 * 1.4826 * np.median(d))
+        new_keep = d < thr
+        if new_keep.sum() < 3 or (new_keep == keep).all():
+            break
+        keep = new_keep
+    return line
+
+
+def _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep=(0.5, 0.5)):
+    """Re-measure every grout line of lattice ``H`` from profiles across it.
+
+    A line is refitted when bands are found along at least ``keep[axis]`` of its in-image
+    profiles. Returns ``refined`` {axis: {k: line}}, the grout half-widths in lattice units
+    per axis, per measured line its *evidence* (the share of its in-image profiles that
+    cross a grout band of polarity ``sign``, the band's contrast relative to the faces'
+    brightness, and for refitted lines the band centres' scatter over the pitch), and its
+    *support* ``(first cell, shares per cell)``: the same share in each cell it runs along
+    (NaN where most of the cell is outside the image).
+    """
+    Himg, Wimg = g32.shape
+    refined = {0: {}, 1: {}}
+    halfw = {0: [], 1: []}
+    evidence = {0: {}, 1: {}}
+    support = {0: {}, 1: {}}
+    lattice_from_image = np.linalg.inv(H)
+    for axis, rng_fixed, rng_span in ((0, i_range, j_range), (1, j_range, i_range)):
+        # One line beyond each end too: Hough may have missed a short outer line.
+        for k in range(rng_fixed[0] - 1, rng_fixed[1] + 2):
+            span = (rng_span[0] - 1, rng_span[1] + 1)
+            lat, d_lat = _line_samples(axis, k, span, 1)
+            if len(lat) == 0:
+                continue
+            # The pitch in px along the normal, per sample: profiles reach 35 % of it.
+            pitch = np.linalg.norm(_apply(H, lat + d_lat) - _apply(H, lat), axis=1)
+            half_len = float(np.clip(np.median(pitch) * 0.35, 3, max(0.04 * max(Wimg, Himg), 0.15 * np.median(pitch))))
+            half_len = min(half_len, 0.25 * max(Wimg, Himg))
+            # At least ~40 profiles per line, however few (large) tiles are in view.
+            n_per = max(per_cell, int(np.ceil(40 / (span[1] - span[0]))))
+            p, n, prof, offs = _profiles(g32, H, axis, k, span, 0.5, half_len, n_per)
+            inside = (p[:, 0] > 2) & (p[:, 0] < Wimg - 3) & (p[:, 1] > 2) & (p[:, 1] < Himg - 3)
+            sl, sr, ok, contrast = _band_edges(prof, offs, sign)
+            ok &= inside
+            if inside.sum() >= 4:
+                evidence[axis][k] = (float(ok.sum() / inside.sum()), float(np.median(contrast[ok])) if ok.any() else 0.0)
+            support[axis][k] = (span[0], inside.reshape(-1, n_per), np.where(ok, contrast, np.nan).reshape(-1, n_per))
+            if ok.sum() < 4 or ok.sum() < keep[axis] * inside.sum():
+                continue
+            centres = p[ok] + (0.5 * (sl[ok] + sr[ok]))[:, None] * n[ok]
+            line = _fit_line(centres)
+            if line is None:
+                continue
+            refined[axis][k] = line
+            # How straight the band is: a grout line's centres scatter a pixel or less
+            # about their fit, the "bands" found in a random texture by the pitch or more.
+            scatter = float(np.median(np.abs(centres @ line[:2] + line[2])))
+            evidence[axis][k] = (*evidence[axis][k], scatter / float(np.median(pitch)))
+            # Grout width in lattice units, from the two edge points of each profile.
+            e_l = _apply(lattice_from_image, p[ok] + sl[ok, None] * n[ok])
+            e_r = _apply(lattice_from_image, p[ok] + sr[ok, None] * n[ok])
+            halfw[axis].extend(0.5 * np.abs(e_r[:, axis] - e_l[:, axis]))
+    return refined, halfw, evidence, {ax: _cell_support(support[ax]) for ax in (0, 1)}
+
+
+def _cell_support(lines: dict) -> dict:
+    """Per line, ``(first cell, share per cell)`` of profiles crossing a band at least 40 %
+    as deep as the family's median band (NaN where most of the cell is outside the image).
+
+    The depth gate matters on rough faces (brick, stone), where a shallow dip shows in
+    almost any profile and only the joints are deep.
+    """
+    all_c = np.concatenate([c.ravel() for _, _, c in lines.values()]) if lines else np.zeros(0)
+    ref = float(np.nanmedian(all_c)) if np.isfinite(all_c).any() else np.inf
+    out = {}
+    for k, (t0, inside, c) in lines.items():
+        ins = inside.sum(axis=1)
+        deep = (np.nan_to_num(c, nan=-np.inf) >= 0.4 * ref).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[k] = (t0, np.where(ins >= 0.5 * inside.shape[1], deep / ins, np.nan))
+    return out
+
+
+def _support(refined) -> int:
+    return min(len(refined[0]), len(refined[1]))
+
+
+def _refine(g32, H, i_range, j_range, sign, keep):
+    """Two measuring passes (2 then 5 profiles per cell): refined lines, the homography
+    through their crossings, the index ranges, and the last pass's measurements."""
+    # A quick pass to settle H, then the measuring pass; a false lattice in a textured
+    # close-up rarely survives being measured twice.
+    for per_cell in (2, 5):
+        refined, halfw, evidence, support = _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep)
+        if len(refined[0]) < 2 or len(refined[1]) < 2:
+            raise GridNotFound("grout lines could not be measured along their length")
+        lat, img = _intersections(refined[0], refined[1])
+        Hn, _ = cv2.findHomography(lat, img, 0)
+        if Hn is None:
+            raise GridNotFound("refined grout lines do not form a lattice")
+        H = Hn
+        i_range = (min(refined[0]), max(refined[0]))
+        j_range = (min(refined[1]), max(refined[1]))
+    resid = float(np.sqrt(np.mean(np.sum((_apply(H, lat) - img) ** 2, axis=1))))
+    return H, i_range, j_range, refined, halfw, evidence, support, resid
+
+
+def _fit(gray, coarse, Wimg, Himg) -> Grid:
+    H0, i_idx, j_idx = coarse
+    i_range = (i_idx[0], i_idx[-1])
+    j_range = (j_idx[0], j_idx[-1])
+    g32 = gray.astype(np.float32)
+
+    # Polarity: grout brighter or darker than the faces next to it; the one whose bands
+    # are found along more of the lines (a face-centre vs line-sample comparison is fooled
+    # by a crack or a pattern on one of a few visible tiles).
+    trials = {}
+    for sign in (1.0, -1.0):
+        refined, _, evidence, _ = _measure_lines(g32, H0, i_range, j_range, sign, 2)
+        score = sum(e[0] for ax in evidence.values() for e in ax.values())
+        trials[sign] = (_support(refined), score)
+    sign = max(trials, key=lambda s: trials[s])
+
+    try:
+        fit = _refine(g32, H0, i_range, j_range, sign, (0.5, 0.5))
+        stack = _grid(fit, sign, Wimg, Himg)
+        # On a rough face (brick) shallow dips make every head-joint line look continuous;
+        # its deep bands still tell a running bond.
+        bonded = [b for head in (0, 1) if (b := _detect_bond(fit[6], fit[3], head)) is not None]
+        if bonded:
+            return _grid(fit, sign, Wimg, Himg, bonded[0])
+        if stack.weakest_family_evidence() >= MIN_MEDIAN_EVIDENCE:
+            return stack
+    except GridNotFound as exc:
+        stack, why = None, exc
+    # Running bond: the head joints of one family show in every s-th course only.
+    for head in (0, 1):
+        keep = (0.15, 0.5) if head == 0 else (0.5, 0.15)
+        try:
+            fit = _refine(g32, H0, i_range, j_range, sign, keep)
+        except GridNotFound:
+            continue
+        bond = _detect_bond(fit[6], fit[3], head)
+        if bond is not None:
+            return _grid(fit, sign, Wimg, Himg, bond)
+    if stack is None:
+        raise why
+    return stack
+
+
+#: A running bond is accepted when deep head-joint bands show in the courses its pattern
+#: puts them (median share of profiles ≥ 0.6) and at least 0.4 less in the others (rough
+#: brick shows deep dips along ~40 % of a face; smooth tiles along none).
+BOND_ON, BOND_GAP = 0.6, 0.4
+
+
+def _detect_bond(support, refined, head: int):
+    """``(head axis, s, direction, phase)`` of the running bond the head joints follow, or None.
+
+    Head-joint line ``k`` is a joint in course ``r`` when ``(k - direction · r) mod s ==
+    phase``: half bond s = 2, third bond s = 3 (the lattice pitch along the courses is then
+    a tile width over s).
+    """
+    rows = []  # (k, course, share)
+    for k in refined[head]:
+        t0, shares = support[head][k]
+        rows.extend((k, t0 + t, v) for t, v in enumerate(shares) if np.isfinite(v))
+    if len(rows) < 6:
+        return None
+    k, r, v = (np.array(x) for x in zip(*rows))
+    best = None
+    for s in (2, 3):
+        for direction in ((1,) if s == 2 else (1, -1)):
+            for phase in range(s):
+                on = (k - direction * r) % s == phase
+                if on.sum() < 3 or (~on).sum() < 3:
+                    continue
+                m_on, m_off = float(np.median(v[on])), float(np.median(v[~on]))
+                if m_on >= BOND_ON and m_on - m_off >= BOND_GAP and (best is None or m_on - m_off > best[0]):
+                    best = (m_on - m_off, (head, s, direction, phase), m_on)
+    return None if best is None else best[1]
+
+
+def _grid(fit, sign, Wimg, Himg, bond=None) -> Grid:
+    H, i_range, j_range, refined, halfw, evidence, support, resid = fit
+    gh = (float(np.median(halfw[0])), float(np.median(halfw[1])))
+    # Re-base indices so the first line found is 0 in each direction.
+    T = np.array([[1, 0, i_range[0]], [0, 1, j_range[0]], [0, 0, 1.0]])
+    kept = {ax: [evidence[ax][k] for k in refined[ax]] for ax in (0, 1)}
+    if bond is not None:
+        head, s, direction, phase = bond
+        # A head-joint line's evidence is its share in the courses where it is a joint.
+        on = []
+        for k in refined[head]:
+            t0, shares = support[head][k]
+            mine = [v for t, v in enumerate(shares) if np.isfinite(v) and (k - direction * (t0 + t)) % s == phase]
+            on.append(float(np.median(mine)) if mine else 0.0)
+        kept[head] = [(e, *rest) for e, (_, *rest) in zip(on, kept[head])]
+        # Phase relative to the re-based indices.
+        base = (i_range[0], j_range[0])
+        bond = (head, s, direction, (phase - base[head] + direction * base[1 - head]) % s)
+    return Grid(
+        image_from_lattice=H @ T,
+        i_range=(0, i_range[1] - i_range[0]),
+        j_range=(0, j_range[1] - j_range[0]),
+        grout_half=gh,
+        light_grout=bool(sign > 0),
+        residual_px=resid,
+        image_size=(Wimg, Himg),
+        line_evidence=tuple(e[0] for ax in (0, 1) for e in kept[ax]),
+        line_contrast=tuple(e[1] for ax in (0, 1) for e in kept[ax]),
+        line_scatter=tuple(e[2] for ax in (0, 1) for e in kept[ax]),
+        line_axis=tuple(ax for ax in (0, 1) for _ in kept[ax]),
+        bond=bond,
+    )
