@@ -191,10 +191,6 @@ def _cell_support(lines: dict) -> dict:
     return out
 
 
-def _support(refined) -> int:
-    return min(len(refined[0]), len(refined[1]))
-
-
 def _refine(g32, H, i_range, j_range, sign, keep):
     """Two measuring passes (2 then 5 profiles per cell): refined lines, the homography
     through their crossings, the index ranges, and the last pass's measurements."""
@@ -215,22 +211,48 @@ def _refine(g32, H, i_range, j_range, sign, keep):
     return H, i_range, j_range, refined, halfw, evidence, support, resid
 
 
+def _polarity_guess(g32, H, i_range, j_range) -> float:
+    """+1 when the grout looks brighter than the faces beside it, else -1 (median of samples
+    on the lines against samples at the cell centres: cheap, and right on most walls)."""
+    Himg, Wimg = g32.shape
+    cells = [[i + 0.5, j + 0.5] for i in range(*i_range) for j in range(*j_range)] or [[i_range[0] + 0.5, j_range[0] + 0.5]]
+    lines = [[i, j + 0.5] for i in range(i_range[0], i_range[1] + 1) for j in range(*j_range)] or [[i_range[0], j_range[0] + 0.5]]
+
+    def sample(lat):
+        pts = _apply(H, np.array(lat, float))
+        pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] < Wimg - 1) & (pts[:, 1] >= 0) & (pts[:, 1] < Himg - 1)]
+        if len(pts) == 0:
+            return np.nan
+        return float(np.median(cv2.remap(g32, pts[:, 0:1].astype(np.float32), pts[:, 1:2].astype(np.float32), cv2.INTER_LINEAR)))
+
+    return 1.0 if sample(lines) > sample(cells) else -1.0
+
+
 def _fit(gray, coarse, Wimg, Himg) -> Grid:
     H0, i_idx, j_idx = coarse
     i_range = (i_idx[0], i_idx[-1])
     j_range = (j_idx[0], j_idx[-1])
     g32 = gray.astype(np.float32)
+    # Polarity: the guess first; the other when bands of the guessed one do not show along
+    # the lines (a crack or a pattern on one of a few visible tiles fools the guess).
+    first = _polarity_guess(g32, H0, i_range, j_range)
+    best, why = None, None
+    for sign in (first, -first):
+        try:
+            grid = _fit_polarity(g32, H0, i_range, j_range, sign, Wimg, Himg)
+        except GridNotFound as exc:
+            why = why or exc
+            continue
+        if grid.bond is not None or grid.weakest_family_evidence() >= MIN_MEDIAN_EVIDENCE:
+            return grid
+        best = best or grid
+    if best is None:
+        raise why
+    return best
 
-    # Polarity: grout brighter or darker than the faces next to it; the one whose bands
-    # are found along more of the lines (a face-centre vs line-sample comparison is fooled
-    # by a crack or a pattern on one of a few visible tiles).
-    trials = {}
-    for sign in (1.0, -1.0):
-        refined, _, evidence, _ = _measure_lines(g32, H0, i_range, j_range, sign, 2)
-        score = sum(e[0] for ax in evidence.values() for e in ax.values())
-        trials[sign] = (_support(refined), score)
-    sign = max(trials, key=lambda s: trials[s])
 
+def _fit_polarity(g32, H0, i_range, j_range, sign, Wimg, Himg) -> Grid:
+    """The stack lattice of grout of polarity ``sign``, or a running bond where one shows."""
     try:
         fit = _refine(g32, H0, i_range, j_range, sign, (0.5, 0.5))
         stack = _grid(fit, sign, Wimg, Himg)
