@@ -1,0 +1,211 @@
+"""Motion primitives of the replacement mission: PBVS to a tile, grasp, force-watched pull,
+carry to the bin, eye-to-hand alignment into the hole, press and release.
+
+Every target comes from a photo: the wrist camera's view of the tile (solvePnP on its
+corners) for the approach, the overview camera's view of the held tile and its neighbours
+for the set. The arm has five joints on a rail; the rail keeps the arm's plane through the
+tool point, so the tool can face the wall squarely anywhere along it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from eyehand.loops.replace_world import HOME, PARK_RAIL, TOOL_T_WRIST
+from eyehand.robot import ik_analytic
+from eyehand.robot import model as arm_model
+from eyehand.robot.trajectories import cartesian_line, quintic
+from eyehand.servo.laws import pbvs_velocity
+from eyehand.servo.pose import tile_pose_from_corners
+from eyehand.servo.se3 import exp_twist, inv_pose, theta_u_from_matrix, twist_transform
+from eyehand.vision.corners import detect_quad_corners
+
+CLEARANCE = 0.0005  # fixed jaw above the tile's top edge (m)
+BACK_OFF = 0.04  # pre-grasp distance from the grasp pose along the wall normal (m)
+GRIP_CLOSED = arm_model.GRIPPER_LIMITS[0] + 0.02  # at or below: the jaws hold nothing
+
+
+class MissionStop(RuntimeError):
+    """A safe stop: the arm is left holding still and the reason goes in the report."""
+
+
+@dataclass
+class StepLog:
+    name: str
+    start: float
+    end: float = 0.0
+    ok: bool = True
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        return {"step": self.name, "duration_s": round(self.end - self.start, 3), "ok": self.ok, "note": self.note}
+
+
+def tile_T_tool(world, back_off: float) -> np.ndarray:
+    """The tool in a tile's face frame (x right, y down, z into the wall) at the grasp,
+    ``back_off`` out: approach into the wall, fixed jaw just above the tile's top edge."""
+    w = world.spec.wall
+    hg = arm_model.GRIPPER_GEOMETRY["half_gap"]
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    T[:3, 3] = [0.0, -(w.tile_size / 2 + CLEARANCE - hg), w.thickness / 2 - back_off]
+    return T
+
+
+def joints_for(world, world_T_tool: np.ndarray, q_ref) -> tuple[np.ndarray, float]:
+    """Joints and rail for a tool pose: the rail under the tool point, the orientation
+    projected on the arm's plane (5-DOF)."""
+    rail = float(np.clip(world_T_tool[1, 3], *arm_model.RAIL_LIMITS))
+    base_T_tool = world_T_tool.copy()
+    base_T_tool[1, 3] -= rail
+    p_, pitch, roll = ik_analytic.task_from_pose(base_T_tool)
+    sol = ik_analytic.solve(p_, pitch, roll)
+    if not sol.ok:
+        raise MissionStop(f"pose out of reach: {sol.reason}")
+    return sol.closest_to(q_ref), rail
+
+
+def move_to_pose(world, world_T_tool, duration: float, straight: bool = False, watch=None) -> bool:
+    """Joint-space quintic (or a straight Cartesian line) to a tool pose, rail alongside."""
+    n = max(1, int(round(duration / world.dt)))
+    t = np.arange(1, n + 1) * world.dt
+    q0, rail0 = world.q_cmd.copy(), world.rail_cmd
+    if straight:
+        start = world.tool_pose(q0, rail0)
+        poses = cartesian_line(start, world_T_tool, duration, t)
+        qs, rails = [], []
+        for P in poses:
+            q, r = joints_for(world, P, qs[-1] if qs else q0)
+            qs.append(q)
+            rails.append(r)
+        return world.follow(np.array(qs), np.array(rails), watch=watch)
+    q1, rail1 = joints_for(world, world_T_tool, q0)
+    return world.follow(quintic(q0, q1, duration, t)[0], quintic(rail0, rail1, duration, t)[0][:, 0], watch=watch)
+
+
+def go_home(world, duration: float = 1.5) -> None:
+    """Back to the parking place beside the wall, out of the overview camera's view."""
+    n = max(1, int(round(duration / world.dt)))
+    t = np.arange(1, n + 1) * world.dt
+    world.follow(quintic(world.q_cmd, HOME, duration, t)[0], quintic(world.rail_cmd, PARK_RAIL, duration, t)[0][:, 0])
+
+
+def predicted_corners(camera, world_T_cam, world_T_tile, side):
+    h = side / 2
+    pts = np.array([[-h, -h, 0, 1], [h, -h, 0, 1], [h, h, 0, 1], [-h, h, 0, 1.0]])
+    pc = (inv_pose(world_T_cam) @ world_T_tile @ pts.T).T[:, :3]
+    return camera.project(pc)
+
+
+def pbvs_to_tile(world, world_T_tile_guess, gain: float = 4.0, dt: float = 0.05, tol=(3e-4, np.radians(0.3)),
+                 max_iter: int = 60) -> tuple[np.ndarray, int]:
+    """Position-based visual servoing of the wrist camera to a tile's pre-grasp view.
+
+    Each period: photograph, find the tile's corners near where the last estimate puts
+    them, ``c_T_o`` by solvePnP, the PBVS camera twist ``v_c`` (``cd_T_c`` law) toward the
+    pre-grasp view ``cd_T_o``, carried to the tool by the camera-to-end-effector twist
+    transform, integrated over ``dt`` and sent as joints and rail. Returns the tile's last
+    estimated ``world_T_tile`` and the iterations used; raises :class:`MissionStop` when the
+    tile leaves the view.
+    """
+    side = world.spec.wall.tile_size
+    cd_T_o = inv_pose(tile_T_tool(world, BACK_OFF) @ TOOL_T_WRIST)
+    e_V_c = twist_transform(TOOL_T_WRIST)
+    estimate = world_T_tile_guess
+    # look-then-servo: go where the guess says the pre-grasp is, 1 cm further out
+    move_to_pose(world, estimate @ tile_T_tool(world, BACK_OFF + 0.01), 2.0)
+    world.wait(0.1)
+    for k in range(max_iter):
+        q, rail = world.read_joints()
+        world_T_cam = world.wrist_world_T_cam(q, rail)
+        near = predicted_corners(world.wrist, world_T_cam, estimate, side).mean(axis=0)
+        uv = detect_quad_corners(world.photo_wrist(), polarity="bright", near=near)
+        if uv is None or np.linalg.norm(uv.mean(axis=0) - near) > 0.5 * np.ptp(uv[:, 0]):
+            raise MissionStop(f"tile lost from the wrist camera's view after {k} PBVS iterations")
+        c_T_o = tile_pose_from_corners(world.wrist, uv, side, refine=1)
+        estimate = world_T_cam @ c_T_o
+        v_c, e = pbvs_velocity(c_T_o, cd_T_o, gain)
+        if np.linalg.norm(e[:3]) < tol[0] and np.linalg.norm(e[3:]) < tol[1]:
+            return estimate, k
+        v_e = e_V_c @ v_c
+        target = world.tool_pose(world.q_cmd, world.rail_cmd) @ exp_twist(v_e * dt)
+        q_next, rail_next = joints_for(world, target, world.q_cmd)
+        world.command(q_next, rail_next)
+        world.wait(dt)
+    return estimate, max_iter
+
+
+def grasp(world, world_T_tile) -> bool:
+    """Straight in from the pre-grasp, close the jaws; True when they hold something."""
+    move_to_pose(world, world_T_tile @ tile_T_tool(world, 0.0), 0.8, straight=True)
+    world.wait(0.1)
+    world.grip(True)
+    world.wait(0.4)
+    return world.gripper_opening() > GRIP_CLOSED or not world.physics
+
+
+@dataclass
+class PullResult:
+    came_out: bool
+    peak_force: float
+    reason: str
+
+
+def pull(world, body, world_T_tile, force_limit: float, travel: float = 0.03, duration: float = 1.5) -> PullResult:
+    """Pull the gripped tile straight out along the wall normal, watching the jaws' force.
+
+    The pull stops at ``force_limit`` (N) — the bond held — or when the jaws close on
+    nothing (the tile slipped out of them). The tile came out when the jaws still hold it
+    after the whole travel (the bond broke: the force fell away).
+    """
+    normal_out = -world_T_tile[:3, 2]  # out of the wall, toward the arm
+    state = {"peak": 0.0, "stop": ""}
+
+    def watch():
+        f = world.jaw_force(body, normal_out)
+        state["peak"] = max(state["peak"], f)
+        if f > force_limit:
+            state["stop"] = f"force {f:.1f} N reached the limit {force_limit:.1f} N: the bond held"
+        elif world.physics and world.gripper_opening() <= GRIP_CLOSED:
+            state["stop"] = "the tile slipped from the jaws (they closed on nothing)"
+        return bool(state["stop"])
+
+    out = world.tool_pose(world.q_cmd, world.rail_cmd)
+    out[:3, 3] += normal_out * travel
+    stopped = move_to_pose(world, out, duration, straight=True, watch=watch)
+    if stopped:
+        world.command(world.read_joints()[0], world.rail_cmd)  # stop pulling: hold where we are
+        world.wait(0.1)
+        return PullResult(False, state["peak"], state["stop"])
+    world.wait(0.1)
+    if world.physics and world.gripper_opening() <= GRIP_CLOSED:
+        return PullResult(False, state["peak"], "the tile slipped from the jaws (they closed on nothing)")
+    return PullResult(True, state["peak"], "the bond broke")
+
+
+def carry_to_bin(world) -> None:
+    """Back off, swing over the bin with the tool pointing down, let go."""
+    cx, cy, _, wall_h = world.scene.bin
+    up = world.tool_pose(world.q_cmd, world.rail_cmd)
+    up[0, 3] -= 0.03
+    move_to_pose(world, up, 0.5, straight=True)
+    drop = ik_analytic.pose_from_task([cx, 0.0, wall_h + 0.06], np.pi / 2, 0.0)
+    drop[1, 3] = cy
+    move_to_pose(world, drop, 1.5)
+    world.wait(0.2)
+    world.grip(False)
+    world.wait(0.6)
+
+
+def release_and_back_off(world, distance: float = 0.04) -> None:
+    world.grip(False)
+    world.wait(0.4)
+    out = world.tool_pose(world.q_cmd, world.rail_cmd)
+    out[0, 3] -= distance
+    move_to_pose(world, out, 0.6, straight=True)
+
+
+def rotation_about(R) -> float:
+    return float(np.linalg.norm(theta_u_from_matrix(R)))

@@ -1,0 +1,321 @@
+"""The arm, the scene and the cameras of the replacement mission, behind one small interface.
+
+``backend="pybullet"``: the arm is a :class:`PyBulletArm` on its rail in the
+:class:`MissionScene`; time advances by physics steps, tiles are gripped by friction and
+bonds break under force. ``backend="kinematic"``: the arm is a :class:`KinematicArm`
+(ideal joints, no contact); the same PyBullet scene is only rendered, a gripped tile rides
+with the jaws and a bond gives way as soon as the arm pulls. With ``mirror`` (a connected
+Firmata or Feetech backend) every joint target is also streamed to real servos.
+
+Realism (on by default, :class:`Realism`): joint encoders of 4096 ticks per turn read 1 ms
+late, camera noise and motion blur. Cameras follow OpenCV's frame (x right, y down, z
+forward); their intrinsics and poses are the calibration the mission is allowed to know.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import pybullet as p
+
+from eyehand.loops.replace_scene import MissionScene, MissionSpec
+from eyehand.robot import model as arm_model
+from eyehand.robot.backends.kinematic import KinematicArm
+from eyehand.robot.backends.pybullet import PyBulletArm, PyBulletSession
+from eyehand.robot.kinematics import ArmKinematics
+from eyehand.vision.camera import PinholeCamera
+
+HOME = np.array([0.0, -0.2, 1.2, 0.6, 0.0])
+PARK_RAIL = -0.42  # the arm waits here, out of the overview camera's view
+BACKENDS = ("pybullet", "kinematic")
+
+#: Wrist camera in the tool frame: beside the palm (tool +y 3 cm), 7 cm behind the tool
+#: point, looking along the approach axis; image x along tool −y, image y along tool +x.
+TOOL_T_WRIST = np.array([
+    [0.0, 1.0, 0.0, 0.0],
+    [-1.0, 0.0, 0.0, 0.03],
+    [0.0, 0.0, 1.0, -0.07],
+    [0.0, 0.0, 0.0, 1.0],
+])
+
+
+@dataclass(frozen=True)
+class Realism:
+    """Measurement imperfections; ``Realism.off()`` turns them all off."""
+
+    encoder_ticks: int = arm_model.TICKS_PER_REV
+    delay: float = 1e-3
+    noise_sigma: float = 2.0
+    exposure: float = 0.008
+
+    @classmethod
+    def off(cls) -> "Realism":
+        return cls(encoder_ticks=0, delay=0.0, noise_sigma=0.0, exposure=0.0)
+
+    def to_dict(self) -> dict:
+        return {"encoder_ticks_per_rev": self.encoder_ticks, "measurement_delay_s": self.delay,
+                "camera_noise_sigma": self.noise_sigma, "exposure_s": self.exposure}
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """``world_T_cam`` (OpenCV axes) of a camera at ``eye`` looking at ``target``."""
+    z = np.asarray(target, float) - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, up)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = eye
+    return T
+
+
+def pybullet_camera(width: int, height: int, vfov_deg: float) -> PinholeCamera:
+    """The pinhole model of a PyBullet camera (vertical field of view, square pixels)."""
+    f = 0.5 * height / np.tan(np.radians(vfov_deg) / 2)
+    return PinholeCamera(fx=f, fy=f, cx=width / 2 - 0.5, cy=height / 2 - 0.5, width=width, height=height)
+
+
+class ReplaceWorld:
+    """See the module docstring. ``dt`` is the physics step (s); ``kin_dt`` the kinematic
+    backend's integration step."""
+
+    def __init__(self, spec: MissionSpec, backend: str = "pybullet", realism: Realism = Realism(),
+                 mirror=None, dt: float = 1 / 500, kin_dt: float = 0.02, seed: int = 0, on_frame=None):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        self.spec, self.backend, self.realism, self.mirror = spec, backend, realism, mirror
+        self.rng = np.random.default_rng(seed + 7919)
+        self.kin = ArmKinematics()
+        self.physics = backend == "pybullet"
+        self.dt = dt if self.physics else kin_dt
+        self.t = 0.0
+        self.on_frame = on_frame
+        if self.physics:
+            self.arm = PyBulletArm(rail=True, time_step=dt, q0=HOME, gripper_force=1.5)
+            self.arm.connect()
+            self.session = self.arm.session
+        else:
+            self.arm = KinematicArm(q0=HOME)
+            self.arm.connect()
+            self.session = PyBulletSession(rail=True, time_step=dt)
+            self._rail = 0.0
+            self._held = None  # (body, tool_T_tile)
+        self.client = self.session.client
+        self.scene = MissionScene(self.client, spec)
+        self.scene.attach_arm(self.session.body)
+        for link in range(p.getNumJoints(self.session.body, physicsClientId=self.client)):
+            # dark jaws, so no camera merges them with a tile's bright face
+            p.changeVisualShape(self.session.body, link, rgbaColor=[0.15, 0.15, 0.17, 1], physicsClientId=self.client)
+        self.q_cmd, self.rail_cmd = HOME.copy(), 0.0
+        self._history = [(0.0, HOME.copy(), 0.0)]
+        self.overview = pybullet_camera(800, 600, 30.0)
+        w = spec.wall
+        centre = w.tile_center((w.rows - 1) / 2, (w.cols - 1) / 2)
+        self.world_T_overview = look_at(centre + np.array([-0.30, -0.04, 0.08]), centre)
+        self.wrist = pybullet_camera(320, 240, 60.0)
+        self.move_rail(PARK_RAIL, 0.0)
+
+    # -- time and motion -------------------------------------------------------------------
+    def step(self) -> None:
+        """One step of ``dt``: physics (and bonds) or the kinematic integration."""
+        if self.physics:
+            self.arm.step()
+            self.scene.check_bonds()
+        else:
+            self.arm.advance(self.dt)
+            self._rail = self.rail_cmd
+            self._sync_render_arm()
+        self.t += self.dt
+        q, rail = self._true_joints()
+        self._history.append((self.t, q, rail))
+        if len(self._history) > 64:
+            del self._history[:32]
+
+    def command(self, q, rail=None) -> None:
+        self.q_cmd = self.arm.command_joints(np.asarray(q, float))
+        if rail is not None:
+            self.rail_cmd = float(np.clip(rail, *arm_model.RAIL_LIMITS))
+            if self.physics:
+                self.arm.set_rail(self.rail_cmd)
+        if self.mirror is not None:
+            self.mirror.command_joints(self.q_cmd)
+
+    def follow(self, q_path, rail_path=None, stride: int = 1, watch=None) -> bool:
+        """Command each row of ``q_path`` for ``dt`` (kinematic: every ``stride``-th row for
+        ``stride·dt``). ``watch()`` is called after every step; a True return stops early."""
+        n = len(q_path)
+        for k in range(0, n, 1 if self.physics else max(1, stride)):
+            self.command(q_path[k], None if rail_path is None else rail_path[k])
+            self.step()
+            self._maybe_frame()
+            if watch is not None and watch():
+                return True
+        return False
+
+    def wait(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.dt))):
+            self.step()
+            self._maybe_frame()
+
+    def move_rail(self, y: float, duration: float) -> None:
+        """Teleport (duration 0, set-up only) or ride the rail to ``y``."""
+        if duration == 0:
+            self.rail_cmd = y
+            if self.physics:
+                p.resetJointState(self.session.body, self.session.rail_joint, y, 0.0, physicsClientId=self.client)
+                self.arm.set_rail(y)
+            else:
+                self._rail = y
+                self._sync_render_arm()
+            self._history = [(self.t, self.q_cmd.copy(), y)]
+
+    def grip(self, close: bool) -> None:
+        self.arm.set_gripper(-np.inf if close else 0.35)
+        if not self.physics:
+            self._kinematic_grip(close)
+
+    # -- sensors ---------------------------------------------------------------------------
+    def _true_joints(self):
+        if self.physics:
+            return self.arm.read_joints(), self.arm.read_rail()
+        return self.arm.read_joints(), self._rail
+
+    def read_joints(self) -> tuple[np.ndarray, float]:
+        """Encoder readings ``(q, rail)``: ``delay`` old, quantised to the encoder's tick."""
+        t_meas = self.t - self.realism.delay
+        times = np.array([h[0] for h in self._history])
+        k = int(np.clip(np.searchsorted(times, t_meas), 1, len(times) - 1))
+        t0, q0, r0 = self._history[k - 1]
+        t1, q1, r1 = self._history[k]
+        a = 1.0 if t1 == t0 else float(np.clip((t_meas - t0) / (t1 - t0), 0, 1))
+        q, rail = q0 + a * (q1 - q0), r0 + a * (r1 - r0)
+        if self.realism.encoder_ticks:
+            tick = 2 * np.pi / self.realism.encoder_ticks
+            q = np.round(q / tick) * tick
+        return q, float(rail)
+
+    def gripper_opening(self) -> float:
+        return float(self.arm.read_gripper())
+
+    def tool_pose(self, q=None, rail=None) -> np.ndarray:
+        """``world_T_tool`` from joints (the measured ones by default) through the model."""
+        if q is None:
+            q, rail = self.read_joints()
+        T = self.kin.pose(q).copy()
+        T[1, 3] += rail
+        return T
+
+    def jaw_force(self, body, along) -> float:
+        """The jaws' load cell: force on ``body`` along ``along`` (N); 0 on the kinematic arm."""
+        return self.scene.contact_force(body, along) if self.physics else 0.0
+
+    # -- cameras ---------------------------------------------------------------------------
+    def _render(self, camera: PinholeCamera, world_T_cam, light=True) -> np.ndarray:
+        eye = world_T_cam[:3, 3]
+        view = p.computeViewMatrix(eye.tolist(), (eye + world_T_cam[:3, 2]).tolist(), (-world_T_cam[:3, 1]).tolist())
+        fov = 2 * np.degrees(np.arctan(0.5 * camera.height / camera.fy))
+        proj = p.computeProjectionMatrixFOV(fov, camera.width / camera.height, 0.01, 3.0)
+        kw = dict(lightDirection=list(self.spec.light), lightAmbientCoeff=self.spec.ambient,
+                  lightDiffuseCoeff=0.45, lightSpecularCoeff=0.0, shadow=0) if light else {}
+        img = p.getCameraImage(camera.width, camera.height, viewMatrix=view, projectionMatrix=proj,
+                               renderer=p.ER_TINY_RENDERER, physicsClientId=self.client, **kw)
+        rgba = np.asarray(img[2], dtype=np.uint8).reshape(camera.height, camera.width, 4)
+        return np.ascontiguousarray(rgba[:, :, 2::-1])
+
+    def _degrade(self, image: np.ndarray, blur_px=(0.0, 0.0)) -> np.ndarray:
+        out = image.astype(np.float32)
+        n = float(np.hypot(*blur_px))
+        if n >= 0.5:
+            k = int(np.ceil(n)) * 2 + 1
+            kernel = np.zeros((k, k), np.float32)
+            c = k // 2
+            cv2.line(kernel, (int(round(c - blur_px[0] / 2)), int(round(c - blur_px[1] / 2))),
+                     (int(round(c + blur_px[0] / 2)), int(round(c + blur_px[1] / 2))), 1.0, 1)
+            out = cv2.filter2D(out, -1, kernel / kernel.sum())
+        if self.realism.noise_sigma > 0:
+            out += self.rng.normal(0, self.realism.noise_sigma, out.shape).astype(np.float32)
+        return np.clip(out, 0, 255).astype(np.uint8)
+
+    def wrist_world_T_cam(self, q=None, rail=None) -> np.ndarray:
+        return self.tool_pose(q, rail) @ TOOL_T_WRIST
+
+    def photo_wrist(self) -> np.ndarray:
+        """The wrist camera's photo (BGR), rendered where the arm truly is, with motion blur
+        from the camera's motion over the exposure."""
+        q, rail = self._true_joints()
+        T_now = self.tool_pose(q, rail) @ TOOL_T_WRIST
+        blur = (0.0, 0.0)
+        if self.realism.exposure > 0 and len(self._history) > 2:
+            t0, q0, r0 = self._history[-2]
+            T_prev = self.tool_pose(q0, r0) @ TOOL_T_WRIST
+            rate = self.realism.exposure / max(self.t - t0, 1e-9)
+            ahead = T_now[:3, :3].T @ (T_now[:3, 2] * 0.12 + T_now[:3, 3] - T_prev[:3, 3] - T_prev[:3, 2] * 0.12)
+            blur = (self.wrist.fx * ahead[0] / 0.12 * rate, self.wrist.fy * ahead[1] / 0.12 * rate)
+        return self._degrade(self._render(self.wrist, T_now), blur)
+
+    def photo_overview(self) -> np.ndarray:
+        return self._degrade(self._render(self.overview, self.world_T_overview))
+
+    def _maybe_frame(self) -> None:
+        if self.on_frame is not None:
+            self.on_frame(self)
+
+    def frame(self, width: int = 320) -> np.ndarray:
+        """A small clean frame for the animation: overview and wrist views side by side."""
+        ov = self._render(self.overview, self.world_T_overview)
+        q, rail = self._true_joints()
+        wr = self._render(self.wrist, self.tool_pose(q, rail) @ TOOL_T_WRIST)
+        h = int(width * 3 / 4)
+        return np.hstack([cv2.resize(ov, (width, h), interpolation=cv2.INTER_AREA),
+                          cv2.resize(wr, (width, h), interpolation=cv2.INTER_AREA)])
+
+    # -- the kinematic backend's stand-ins for contact --------------------------------------
+    def _sync_render_arm(self) -> None:
+        s = self.session
+        s.reset_joints(self.arm.read_joints(), gripper=self.arm.read_gripper(), rail=self._rail)
+        if self._held is not None:
+            body, tool_T_tile = self._held
+            T = self.tool_pose(*self._true_joints()) @ tool_T_tile
+            orn = _quat(T[:3, :3])
+            p.resetBasePositionAndOrientation(body, T[:3, 3].tolist(), orn, physicsClientId=self.client)
+
+    def _kinematic_grip(self, close: bool) -> None:
+        tool = self.tool_pose(*self._true_joints())
+        if close:
+            # the tile between the jaws: its centre within a jaw gap of the tool point
+            for body in list(self.scene.faces):
+                tool_T_tile = np.linalg.inv(tool) @ self.scene.pose(body)
+                if np.linalg.norm(tool_T_tile[:3, 3]) < arm_model.GRIPPER_GEOMETRY["half_gap"]:
+                    self._held = (body, tool_T_tile)
+                    if body in self.scene.bonds:
+                        p.removeConstraint(self.scene.bonds.pop(body).constraint, physicsClientId=self.client)
+                        self.scene.broken.append((body, 0.0))
+                    return
+        elif self._held is not None:
+            body, _ = self._held
+            self._held = None
+            T = self.scene.pose(body)
+            if T[0, 3] < self.spec.wall.face_x - 0.03:  # let go in the air: it falls into the bin
+                cx, cy, _, _ = self.scene.bin
+                if np.hypot(T[0, 3] - cx, T[1, 3] - cy) < 0.06:
+                    p.resetBasePositionAndOrientation(body, [T[0, 3], T[1, 3], 0.01], [0, 0, 0, 1],
+                                                      physicsClientId=self.client)
+
+    def close(self) -> None:
+        try:
+            if self.mirror is not None:
+                self.mirror.hold()
+        finally:
+            self.arm.close()
+            if not self.physics:
+                self.session.close()
+
+
+def _quat(R) -> list:
+    w = np.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = np.copysign(np.sqrt(max(0.0, 1 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
+    y = np.copysign(np.sqrt(max(0.0, 1 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
+    z = np.copysign(np.sqrt(max(0.0, 1 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
+    return [float(x), float(y), float(z), float(w)]
