@@ -25,7 +25,7 @@ from eyehand.servo.pose import tile_pose_from_corners
 from eyehand.servo.se3 import inv_pose
 from eyehand.vision.corners import detect_quad_corners
 
-FORCE_LIMIT = 6.0  # N, first pull; the retry allows RETRY_FACTOR times more
+FORCE_LIMIT = 15.0  # N, first pull; the retry allows RETRY_FACTOR times more
 RETRY_FACTOR = 1.6
 PRE_SET = 0.005  # the new tile waits this far out of its seat while it is aligned (m)
 SEAT_TOL = 0.0003  # alignment and re-seat threshold (m)
@@ -111,9 +111,12 @@ def _align(world, hole, held_tool_T_tile, max_iter: int = 6):
         tool = world.tool_pose()
         guess = tool @ held_tool_T_tile
         near = mo.predicted_corners(world.overview, world.world_T_overview, guess, side).mean(axis=0)
-        uv = detect_quad_corners(world.photo_overview(), polarity="bright", near=near)
+        photo = world.photo_overview()
+        uv = detect_quad_corners(photo, polarity="bright", near=near)
         if uv is None or np.linalg.norm(uv.mean(axis=0) - near) > 0.5 * np.ptp(uv[:, 0]):
-            raise mo.MissionStop("new tile lost from the overview camera's view while aligning")
+            # the gripper hides the held tile: it stays where the hole's lattice estimate and
+            # the grasp put it (open loop on the tile, closed on the hole)
+            return None, k
         held = world.world_T_overview @ tile_pose_from_corners(world.overview, uv, side, refine=1)
         d = inv_pose(target) @ held
         err = float(np.hypot(d[0, 3], d[1, 3]))
@@ -135,10 +138,11 @@ def _press(world, body, hole):
     state = {"peak": 0.0}
 
     def watch():
-        f = world.jaw_force(body, into)
+        f = world.wrist_force(into)
         state["peak"] = max(state["peak"], f)
         return f > SET_FORCE
 
+    world.tare_force()
     goal = world.tool_pose(world.q_cmd, world.rail_cmd)
     goal[:3, 3] += into * (PRE_SET + (0.002 if world.physics else 0.0))
     mo.move_to_pose(world, goal, 0.8, straight=True, watch=watch)
@@ -162,7 +166,9 @@ def _set(world, steps, hole, report, slot):
     held_tool_T_tile = mo.tile_T_tool(world, 0.0)
     held_tool_T_tile = inv_pose(held_tool_T_tile)
     err, it = steps("align in hole", _align, world, hole, held_tool_T_tile)
-    report.align_error_mm = round(err * 1e3, 3)
+    if err is None:
+        report.notes.append("held tile hidden from the overview camera: placed on the lattice estimate")
+    report.align_error_mm = None if err is None else round(err * 1e3, 3)
     report.press_force_n = steps("press", _press, world, body, hole) if world.physics else None
     steps("release", mo.release_and_back_off, world)
     return body
@@ -209,6 +215,7 @@ def _mission(world, report, progress, inject):
         report.tiles.append(tr)
         steps.logs = tr.steps
         hole = lattice_pose(before.tiles, (tile.row, tile.col), w.pitch)
+        tr.hole_position = hole[:3, 3]
         try:
             removed = _remove(world, steps, tile, _held_body, tr)
         except mo.MissionStop as exc:
@@ -235,9 +242,7 @@ def _mission(world, report, progress, inject):
 
 def _verify(world, after, tr):
     w = world.spec.wall
-    pos = world.scene.pose(tr.new_body)[:3, 3] if False else None  # truth never locates it
-    found = after.tile_at(lattice_pose(after.tiles, (tr.row, tr.col), w.pitch)[:3, 3], w.pitch / 2) \
-        if after.ok and after.tiles else None
+    found = after.tile_at(tr.hole_position, w.pitch / 2) if after.ok and after.tiles else None
     if found is None:
         tr.verified, tr.outcome = False, "new tile not found in the lattice"
     else:
@@ -248,7 +253,6 @@ def _verify(world, after, tr):
         tr.verified = bool(tr.crack_free and seat is not None)
         tr.outcome = "replaced and verified" if tr.verified else "replaced; the check found a problem"
     tr.seat_truth = truth_seat(world.scene, tr.new_body, tr.wall_cell)
-    del pos
 
 
 def _truth_cell(world, point):

@@ -161,10 +161,11 @@ def pull(world, body, world_T_tile, force_limit: float, travel: float = 0.03, du
     after the whole travel (the bond broke: the force fell away).
     """
     normal_out = -world_T_tile[:3, 2]  # out of the wall, toward the arm
+    world.tare_force()
     state = {"peak": 0.0, "stop": ""}
 
     def watch():
-        f = world.jaw_force(body, normal_out)
+        f = world.wrist_force(normal_out)
         state["peak"] = max(state["peak"], f)
         if f > force_limit:
             state["stop"] = f"force {f:.1f} N reached the limit {force_limit:.1f} N: the bond held"
@@ -191,7 +192,7 @@ def carry_to_bin(world) -> None:
     up = world.tool_pose(world.q_cmd, world.rail_cmd)
     up[0, 3] -= 0.03
     move_to_pose(world, up, 0.5, straight=True)
-    drop = ik_analytic.pose_from_task([cx, 0.0, wall_h + 0.06], np.pi / 2, 0.0)
+    drop = ik_analytic.pose_from_task([cx, 0.0, wall_h + 0.035], np.pi / 2, 0.0)
     drop[1, 3] = cy
     move_to_pose(world, drop, 1.5)
     world.wait(0.2)

@@ -69,6 +69,7 @@ class TileReport:
     align_error_mm: float | None = None
     removed_in_bin: bool | None = None
     new_body: int | None = None
+    hole_position: object = None  # the hole's centre located from the survey photo (m)
     verified: bool = False
     crack_free: bool | None = None
     reseated: bool = False

@@ -44,7 +44,7 @@ class MissionSpec:
     seed: int = 0
     wall: TileWallSpec = TileWallSpec()
     cracked: tuple = ((1, 2),)
-    strength_median: float = 3.0
+    strength_median: float = 8.0
     strength_sigma: float = 0.25
     stuck: tuple = ()  # tiles whose bond no allowed pull can break (fault injection)
     magazine: int = 4
@@ -231,16 +231,16 @@ class MissionScene:
         w = self.spec.wall
         for k in range(self.spec.magazine):
             centre = self.magazine_slot(k)
-            _static_box(self.client, (0.01, w.pitch / 2, w.pitch / 2), (w.face_x + 0.01, centre[1], centre[2]),
-                        [0.25, 0.3, 0.35, 1])
+            _static_box(self.client, (0.01, w.pitch, w.pitch), (w.face_x + 0.01, centre[1], centre[2]),
+                        [c / 255 for c in GROUT_BGR[::-1]] + [1])
             self._bed(centre)
             body = self._tile(centre, make_face(rng, w.tile_size * 1e3, False, self.base_colour))
             # The magazine's detent: a weak bond, so taking a tile is a (light) pull too.
-            self.bonds[body] = Bond(self._fix(body, centre), 0.8)
+            self.bonds[body] = Bond(self._fix(body, centre), 4.0)
             self.magazine.append(body)
 
     def _bin(self):
-        cx, cy, inner, wall_h = 0.20, -0.30, 0.12, 0.04
+        cx, cy, inner, wall_h = 0.17, -0.30, 0.12, 0.035
         out = inner / 2 + 0.004
         _static_box(self.client, (out, out, 0.0025), (cx, cy, 0.0025), [0.2, 0.35, 0.7, 1])
         for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
@@ -294,16 +294,6 @@ class MissionScene:
 
     def on_floor(self, body) -> bool:
         return bool(self.pose(body)[2, 3] < 0.02 and not self.in_bin(body))
-
-    def contact_force(self, body, along) -> float:
-        """Sum of the arm's contact forces on ``body`` projected on ``along`` (N): the jaws'
-        load cell. Positive pulls the tile along ``along``."""
-        total = np.zeros(3)
-        for c in p.getContactPoints(self.arm_body, body, physicsClientId=self.client):
-            # contactNormal points from B (the tile) to A (the arm); force on the tile is −n·f.
-            n = np.asarray(c[7])
-            total += -n * c[9] - np.asarray(c[11]) * c[10] - np.asarray(c[13]) * c[12]
-        return float(total @ np.asarray(along, float))
 
     def touching(self, body) -> bool:
         return bool(p.getContactPoints(self.arm_body, body, physicsClientId=self.client))

@@ -103,6 +103,10 @@ class ReplaceWorld:
             self._rail = 0.0
             self._held = None  # (body, tool_T_tile)
         self.client = self.session.client
+        # the wrist force/torque sensor: the reaction at the wrist-roll joint
+        self._ft_joint = self.session.arm_joints[-1]
+        p.enableJointForceTorqueSensor(self.session.body, self._ft_joint, True, physicsClientId=self.client)
+        self._ft_tare = np.zeros(3)
         self.scene = MissionScene(self.client, spec)
         self.scene.attach_arm(self.session.body)
         for link in range(p.getNumJoints(self.session.body, physicsClientId=self.client)):
@@ -207,9 +211,22 @@ class ReplaceWorld:
         T[1, 3] += rail
         return T
 
-    def jaw_force(self, body, along) -> float:
-        """The jaws' load cell: force on ``body`` along ``along`` (N); 0 on the kinematic arm."""
-        return self.scene.contact_force(body, along) if self.physics else 0.0
+    def _wrist_force_world(self) -> np.ndarray:
+        reaction = p.getJointState(self.session.body, self._ft_joint, physicsClientId=self.client)[2]
+        R = self.session.link_pose(self._ft_joint)[:3, :3]
+        return R @ np.asarray(reaction[:3])
+
+    def tare_force(self) -> None:
+        """Zero the wrist force sensor (the gripper's and the held tile's weight)."""
+        if self.physics:
+            self._ft_tare = self._wrist_force_world()
+
+    def wrist_force(self, along) -> float:
+        """The wrist F/T sensor's force on the held load along ``along`` (N), since the last
+        :meth:`tare_force`; 0 on the kinematic arm (no contact, no force)."""
+        if not self.physics:
+            return 0.0
+        return float(-(self._wrist_force_world() - self._ft_tare) @ np.asarray(along, float))
 
     # -- cameras ---------------------------------------------------------------------------
     def _render(self, camera: PinholeCamera, world_T_cam, light=True) -> np.ndarray:
