@@ -14,7 +14,7 @@ import sys
 from eyehand import __version__
 from eyehand.cli._run import run_command
 
-GROUPS = ("arm", "servo", "juggle")
+GROUPS = ("arm", "servo", "juggle", "replace")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,59 @@
+"""The lattice seat measure and the seeded walls of the replacement mission."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+from eyehand.loops.replace_scene import random_mission  # noqa: E402
+from eyehand.loops.replace_survey import SurveyTile, seat_in_lattice  # noqa: E402
+from eyehand.servo.pose import square_corners  # noqa: E402
+
+SIDE, PITCH = 0.03, 0.038
+
+
+def _tiles(H):
+    """A 3x3 lattice drawn through the image homography ``H`` (wall plane m -> px)."""
+    out = []
+    for r in range(3):
+        for c in range(3):
+            pts = square_corners(SIDE)[:, :2] + [c * PITCH, r * PITCH]
+            uv = np.c_[pts, np.ones(4)] @ H.T
+            out.append(SurveyTile(r, c, uv[:, :2] / uv[:, 2:], "ok", (), 0.0, np.eye(4)))
+    return out
+
+
+def _project(H, pts):
+    uv = np.c_[pts, np.ones(len(pts))] @ H.T
+    return uv[:, :2] / uv[:, 2:]
+
+
+def test_seat_offset_and_rotation_recovered_through_a_perspective_view():
+    # A tilted view (projective H); the centre tile shifted by (0.4, -0.7) mm and turned 1°.
+    H = np.array([[3000.0, 200.0, 100.0], [-150.0, 2900.0, 80.0], [0.4, 0.3, 1.0]])
+    tiles = _tiles(H)
+    a = np.radians(1.0)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    moved = square_corners(SIDE)[:, :2] @ R.T + [PITCH + 0.0004, PITCH - 0.0007]
+    seat = seat_in_lattice(tiles, _project(H, moved), (1, 1), SIDE, PITCH, exclude=(1, 1))
+    # The neighbours' corners are exact, so the homography is exact up to round-off.
+    assert seat.offset == pytest.approx((0.0004, -0.0007), abs=1e-9)
+    # findHomography works in pixels (~1e3): its round-off leaves ~1e-8 rad on the angle.
+    assert seat.rotation == pytest.approx(a, abs=1e-7)
+    assert seat.neighbours == 8
+
+
+def test_seat_needs_neighbours():
+    H = np.diag([3000.0, 3000.0, 1.0])
+    tiles = _tiles(H)[:1]
+    assert seat_in_lattice(tiles, tiles[0].corners, (0, 0), SIDE, PITCH, exclude=(0, 0)) is None
+
+
+def test_random_missions_are_seeded_and_in_range():
+    a, b = random_mission(5), random_mission(5)
+    assert a == b
+    sizes = {random_mission(s).wall.tile_size for s in range(30)}
+    assert sizes <= {0.025, 0.03, 0.035} and len(sizes) == 3
+    for s in range(30):
+        n = len(random_mission(s).cracked)
+        assert 1 <= n <= 4
