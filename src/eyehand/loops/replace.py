@@ -18,17 +18,13 @@ import numpy as np
 
 from eyehand.loops import replace_motion as mo
 from eyehand.loops.replace_report import MissionReport, TileReport, truth_seat
-from eyehand.loops.replace_scene import SET_FORCE, MissionSpec
+from eyehand.loops.replace_scene import MissionSpec
+from eyehand.loops.replace_set import held_body, lattice_pose, neighbour_for_wrist, set_tile
 from eyehand.loops.replace_survey import seat_in_lattice, survey
 from eyehand.loops.replace_world import Realism, ReplaceWorld
-from eyehand.servo.pose import tile_pose_from_corners
-from eyehand.servo.se3 import inv_pose
-from eyehand.vision.corners import detect_quad_corners
 
 FORCE_LIMIT = 15.0  # N, first pull; the retry allows RETRY_FACTOR times more
 RETRY_FACTOR = 1.6
-PRE_SET = 0.005  # the new tile waits this far out of its seat while it is aligned (m)
-SEAT_TOL = 0.0003  # alignment and re-seat threshold (m)
 
 
 class _Steps:
@@ -48,22 +44,9 @@ class _Steps:
         return out
 
 
-def lattice_pose(tiles, cell, pitch) -> np.ndarray:
-    """``world_T_tile`` of lattice cell ``cell`` = (row, col) from the located neighbours."""
-    others = [t for t in tiles if (t.row, t.col) != tuple(cell)]
-    R = np.mean([t.world_T_tile[:3, :3] for t in others], axis=0)
-    U, _, Vt = np.linalg.svd(R)
-    R = U @ Vt
-    origins = [t.world_T_tile[:3, 3] - R @ [t.col * pitch, t.row * pitch, 0.0] for t in others]
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = np.mean(origins, axis=0) + R @ [cell[1] * pitch, cell[0] * pitch, 0.0]
-    return T
-
-
 def _remove(world, steps, tile, body_of, report):
     """PBVS, grasp, pull (retry once stronger), bin. Returns the pulled body or None."""
-    estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile @ _pre(world))
+    estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile)
     report.pbvs_iterations = it
     limit = FORCE_LIMIT
     for attempt in (1, 2):
@@ -85,93 +68,6 @@ def _remove(world, steps, tile, body_of, report):
         limit *= RETRY_FACTOR
     report.pull_attempts = 2
     return None
-
-
-def _pre(world):
-    """Tile frame to pre-grasp: an identity; the estimate stays the tile's pose."""
-    return np.eye(4)
-
-
-def _held_body(world):
-    """The body between the jaws (simulation bookkeeping for the load cell, never a decision)."""
-    tool = world.tool_pose(*world._true_joints())
-    return min(world.scene.faces, key=lambda b: np.linalg.norm(world.scene.pose(b)[:3, 3] - tool[:3, 3]))
-
-
-def _align(world, hole, held_tool_T_tile, max_iter: int = 6):
-    """Eye-to-hand: move the held tile until the overview photo puts it on the hole."""
-    side = world.spec.wall.tile_size
-    target = hole.copy()
-    target[:3, 3] -= hole[:3, 2] * PRE_SET
-    tool_goal = target @ inv_pose(held_tool_T_tile)
-    mo.move_to_pose(world, tool_goal, 1.0)
-    err = np.inf
-    for k in range(max_iter):
-        world.wait(0.15)
-        tool = world.tool_pose()
-        guess = tool @ held_tool_T_tile
-        near = mo.predicted_corners(world.overview, world.world_T_overview, guess, side).mean(axis=0)
-        photo = world.photo_overview()
-        uv = detect_quad_corners(photo, polarity="bright", near=near)
-        if uv is None or np.linalg.norm(uv.mean(axis=0) - near) > 0.5 * np.ptp(uv[:, 0]):
-            # the gripper hides the held tile: it stays where the hole's lattice estimate and
-            # the grasp put it (open loop on the tile, closed on the hole)
-            return None, k
-        held = world.world_T_overview @ tile_pose_from_corners(world.overview, uv, side, refine=1)
-        d = inv_pose(target) @ held
-        err = float(np.hypot(d[0, 3], d[1, 3]))
-        if err < SEAT_TOL and k > 0:
-            return err, k
-        fix = np.eye(4)
-        fix[:2, 3] = -d[:2, 3]
-        ang = np.arctan2(d[1, 0], d[0, 0])
-        c, s = np.cos(-ang), np.sin(-ang)
-        fix[:2, :2] = [[c, -s], [s, c]]
-        # move the tile by the correction, expressed in the hole's frame
-        tool_goal = target @ fix @ inv_pose(target) @ tool_goal
-        mo.move_to_pose(world, tool_goal, 0.4)
-    return err, max_iter
-
-
-def _press(world, body, hole):
-    into = hole[:3, 2]
-    state = {"peak": 0.0}
-
-    def watch():
-        f = world.wrist_force(into)
-        state["peak"] = max(state["peak"], f)
-        return f > SET_FORCE
-
-    world.tare_force()
-    goal = world.tool_pose(world.q_cmd, world.rail_cmd)
-    goal[:3, 3] += into * (PRE_SET + (0.002 if world.physics else 0.0))
-    mo.move_to_pose(world, goal, 0.8, straight=True, watch=watch)
-    world.scene.set_in_place(body)
-    return state["peak"]
-
-
-def _set(world, steps, hole, report, slot):
-    """Take magazine tile ``slot``, align it on the hole, press, release. Returns its body."""
-    scene = world.scene
-    guess = np.eye(4)
-    guess[:3, :3] = hole[:3, :3]
-    guess[:3, 3] = scene.magazine_slot(slot) - [world.spec.wall.thickness / 2, 0, 0]  # the fixture's place
-    estimate, _ = steps("pbvs to magazine", mo.pbvs_to_tile, world, guess)
-    if not steps("grasp new", mo.grasp, world, estimate):
-        raise mo.MissionStop("could not grip the new tile in the magazine")
-    body = _held_body(world)
-    got = steps("take from magazine", mo.pull, world, body, estimate, FORCE_LIMIT)
-    if not got.came_out:
-        raise mo.MissionStop(f"could not take the new tile: {got.reason}")
-    held_tool_T_tile = mo.tile_T_tool(world, 0.0)
-    held_tool_T_tile = inv_pose(held_tool_T_tile)
-    err, it = steps("align in hole", _align, world, hole, held_tool_T_tile)
-    if err is None:
-        report.notes.append("held tile hidden from the overview camera: placed on the lattice estimate")
-    report.align_error_mm = None if err is None else round(err * 1e3, 3)
-    report.press_force_n = steps("press", _press, world, body, hole) if world.physics else None
-    steps("release", mo.release_and_back_off, world)
-    return body
 
 
 def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism = Realism(), mirror=None,
@@ -217,7 +113,7 @@ def _mission(world, report, progress, inject):
         hole = lattice_pose(before.tiles, (tile.row, tile.col), w.pitch)
         tr.hole_position = hole[:3, 3]
         try:
-            removed = _remove(world, steps, tile, _held_body, tr)
+            removed = _remove(world, steps, tile, held_body, tr)
         except mo.MissionStop as exc:
             tr.outcome = f"stopped: {exc}"
             mo.go_home(world)
@@ -228,7 +124,8 @@ def _mission(world, report, progress, inject):
             tr.sim_time_s = world.t - t0
             continue
         tr.removed_in_bin = world.scene.in_bin(removed)
-        new = _set(world, steps, hole, tr, len(report.tiles) - 1)
+        step = neighbour_for_wrist(before.tiles, (tile.row, tile.col))
+        new = set_tile(world, steps, hole, step, tr, len(report.tiles) - 1)
         mo.go_home(world)
         tr.new_body = new
         tr.sim_time_s = world.t - t0

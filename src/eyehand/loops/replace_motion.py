@@ -55,9 +55,13 @@ def tile_T_tool(world, back_off: float) -> np.ndarray:
 
 
 def joints_for(world, world_T_tool: np.ndarray, q_ref) -> tuple[np.ndarray, float]:
-    """Joints and rail for a tool pose: the rail under the tool point, the orientation
-    projected on the arm's plane (5-DOF)."""
-    rail = float(np.clip(world_T_tool[1, 3], *arm_model.RAIL_LIMITS))
+    """Joints and rail for a tool pose. The arm's plane must hold the approach axis: the
+    rail puts the base where the approach axis, traced back, crosses the rail, so a tool
+    turned by ψ about the vertical is reached with base yaw ψ (6 DOF with the rail)."""
+    x, y = world_T_tool[0, 3], world_T_tool[1, 3]
+    a = world_T_tool[:3, 2]
+    rail = y - x * a[1] / a[0] if a[0] > 0.2 else y
+    rail = float(np.clip(rail, *arm_model.RAIL_LIMITS))
     base_T_tool = world_T_tool.copy()
     base_T_tool[1, 3] -= rail
     p_, pitch, roll = ik_analytic.task_from_pose(base_T_tool)
@@ -99,8 +103,8 @@ def predicted_corners(camera, world_T_cam, world_T_tile, side):
     return camera.project(pc)
 
 
-def pbvs_to_tile(world, world_T_tile_guess, gain: float = 4.0, dt: float = 0.05, tol=(3e-4, np.radians(0.3)),
-                 max_iter: int = 60) -> tuple[np.ndarray, int]:
+def pbvs_to_tile(world, world_T_tile_guess, gain: float = 4.0, dt: float = 0.05, tol=(5e-4, np.radians(0.5)),
+                 max_iter: int = 40) -> tuple[np.ndarray, int]:
     """Position-based visual servoing of the wrist camera to a tile's pre-grasp view.
 
     Each period: photograph, find the tile's corners near where the last estimate puts

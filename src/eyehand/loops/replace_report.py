@@ -67,6 +67,7 @@ class TileReport:
     peak_pull_n: float | None = None
     press_force_n: float | None = None
     align_error_mm: float | None = None
+    align_iterations: int | None = None
     removed_in_bin: bool | None = None
     new_body: int | None = None
     hole_position: object = None  # the hole's centre located from the survey photo (m)
@@ -87,7 +88,7 @@ class TileReport:
             "pbvs_iterations": self.pbvs_iterations, "pull_attempts": self.pull_attempts,
             "peak_pull_n": None if self.peak_pull_n is None else round(self.peak_pull_n, 3),
             "press_force_n": None if self.press_force_n is None else round(self.press_force_n, 3),
-            "align_error_mm": self.align_error_mm, "removed_in_bin": self.removed_in_bin,
+            "align_error_mm": self.align_error_mm, "align_iterations": self.align_iterations, "removed_in_bin": self.removed_in_bin,
             "seat_image": None if img is None else img.to_dict(),
             "seat_truth": None if tru is None else tru.to_dict(),
             "image_minus_truth_mm": None if img is None or tru is None else

@@ -258,10 +258,11 @@ class MissionScene:
     # -- the mortar ----------------------------------------------------------------------
     def bond_force(self, body) -> float:
         """Tension the bond carries along the wall normal (N), the physics' truth. Mortar
-        fails in tension under a pull; the squeeze of the jaws loads it in shear, which the
-        bed carries, so only the normal component counts."""
+        fails in tension under a pull; the squeeze of the jaws loads it in shear and a press
+        in compression, which the bed carries, so only the pull counts. (PyBullet reports
+        the force the constraint applies: +x world for a tile pulled toward −x.)"""
         f = p.getConstraintState(self.bonds[body].constraint, physicsClientId=self.client)
-        return float(abs(f[0]))
+        return float(max(0.0, f[0]))
 
     def check_bonds(self) -> None:
         """Break every bond loaded past its strength (call after each physics step)."""
@@ -274,9 +275,11 @@ class MissionScene:
                 self.broken.append((body, f))
 
     def set_in_place(self, body) -> None:
-        """Bond a pressed tile where it lies (the fresh adhesive grips)."""
+        """Bond a pressed tile where it lies (the fresh adhesive grips). Nothing pulls on a
+        new tile afterwards, and the bed's push on a pressed tile would read as tension, so
+        the new bond is not breakable."""
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
-        self.bonds[body] = Bond(self._fix(body, pos, orn), self.spec.strength_median)
+        self.bonds[body] = Bond(self._fix(body, pos, orn), np.inf)
 
     # -- truth (scoring only) --------------------------------------------------------------
     def pose(self, body) -> np.ndarray:

@@ -118,7 +118,7 @@ class ReplaceWorld:
         w = spec.wall
         centre = w.tile_center((w.rows - 1) / 2, (w.cols - 1) / 2)
         self.world_T_overview = look_at(centre + np.array([-0.30, -0.04, 0.08]), centre)
-        self.wrist = pybullet_camera(320, 240, 60.0)
+        self.wrist = pybullet_camera(640, 480, 60.0)
         self.move_rail(PARK_RAIL, 0.0)
 
     # -- time and motion -------------------------------------------------------------------
