@@ -6,20 +6,21 @@ import pytest
 pytest.importorskip("pybullet")
 
 from eyehand.loops.replace_scene import random_mission  # noqa: E402
-from eyehand.loops.replace_survey import SurveyTile, seat_in_lattice  # noqa: E402
+from eyehand.loops.replace_survey import seat_in_lattice  # noqa: E402
 from eyehand.servo.pose import square_corners  # noqa: E402
 
 SIDE, PITCH = 0.03, 0.038
 
 
 def _tiles(H):
-    """A 3x3 lattice drawn through the image homography ``H`` (wall plane m -> px)."""
-    out = []
+    """The corners of a 3x3 lattice drawn through the image homography ``H`` (wall plane
+    m -> px), keyed by (row, col)."""
+    out = {}
     for r in range(3):
         for c in range(3):
             pts = square_corners(SIDE)[:, :2] + [c * PITCH, r * PITCH]
             uv = np.c_[pts, np.ones(4)] @ H.T
-            out.append(SurveyTile(r, c, uv[:, :2] / uv[:, 2:], "ok", (), 0.0, np.eye(4)))
+            out[(r, c)] = uv[:, :2] / uv[:, 2:]
     return out
 
 
@@ -45,8 +46,8 @@ def test_seat_offset_and_rotation_recovered_through_a_perspective_view():
 
 def test_seat_needs_neighbours():
     H = np.diag([3000.0, 3000.0, 1.0])
-    tiles = _tiles(H)[:1]
-    assert seat_in_lattice(tiles, tiles[0].corners, (0, 0), SIDE, PITCH, exclude=(0, 0)) is None
+    tiles = {(0, 0): _tiles(H)[(0, 0)]}
+    assert seat_in_lattice(tiles, tiles[(0, 0)], (0, 0), SIDE, PITCH, exclude=(0, 0)) is None
 
 
 def test_random_missions_are_seeded_and_in_range():

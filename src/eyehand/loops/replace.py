@@ -20,11 +20,13 @@ from eyehand.loops import replace_motion as mo
 from eyehand.loops.replace_report import MissionReport, TileReport, truth_seat
 from eyehand.loops.replace_scene import MissionSpec
 from eyehand.loops.replace_set import held_body, lattice_pose, neighbour_for_wrist, set_tile
-from eyehand.loops.replace_survey import seat_in_lattice, survey
+from eyehand.loops.replace_survey import seat_in_lattice, survey, tile_edges
 from eyehand.loops.replace_world import Realism, ReplaceWorld
 
 FORCE_LIMIT = 15.0  # N, first pull; the retry allows RETRY_FACTOR times more
 RETRY_FACTOR = 1.6
+SEAT_LIMIT = 0.001  # m: a new tile further than this off its neighbours' lattice fails the check
+ROTATION_LIMIT = np.radians(1.0)
 
 
 class _Steps:
@@ -96,10 +98,21 @@ def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism =
     return report
 
 
+def _photo_survey(world, attempts: int = 3):
+    """Photograph and inspect; a photo whose lattice is not found is retaken (the grid
+    finder is sensitive to the noise of one frame)."""
+    for _ in range(attempts):
+        result = survey(world.photo_overview(), world.overview, world.world_T_overview, world.spec.wall.tile_size)
+        if result.ok:
+            break
+        world.wait(0.1)
+    return result
+
+
 def _mission(world, report, progress, inject):
     w = world.spec.wall
     steps = _Steps(world)
-    before = survey(world.photo_overview(), world.overview, world.world_T_overview, w.tile_size)
+    before = _photo_survey(world)
     report.before = before
     if not before.ok:
         raise mo.MissionStop(f"survey: {before.inspection.error}")
@@ -129,26 +142,39 @@ def _mission(world, report, progress, inject):
         mo.go_home(world)
         tr.new_body = new
         tr.sim_time_s = world.t - t0
-    after = survey(world.photo_overview(), world.overview, world.world_T_overview, w.tile_size)
+    after = _photo_survey(world)
     report.after = after
+    edges = tile_edges(after.image, after.tiles)
     for tr in report.tiles:
         if tr.new_body is None:
             continue
-        _verify(world, after, tr)
+        _verify(world, after, edges, tr)
 
 
-def _verify(world, after, tr):
+def _verify(world, after, edges, tr):
     w = world.spec.wall
     found = after.tile_at(tr.hole_position, w.pitch / 2) if after.ok and after.tiles else None
     if found is None:
-        tr.verified, tr.outcome = False, "new tile not found in the lattice"
+        tr.verified = False
+        tr.outcome = ("new tile not found in the lattice" if after.ok
+                      else f"check photo not inspected: {after.inspection.error}")
     else:
-        seat = seat_in_lattice(after.tiles, found.corners, (found.row, found.col), w.tile_size, w.pitch,
-                               exclude=(found.row, found.col))
+        cell = (found.row, found.col)
+        own = edges.get(cell)
+        seat = None if own is None else seat_in_lattice(edges, own, cell, w.tile_size, w.pitch, exclude=cell)
         tr.seat_image = seat
         tr.crack_free = found.decision == "ok"
-        tr.verified = bool(tr.crack_free and seat is not None)
-        tr.outcome = "replaced and verified" if tr.verified else "replaced; the check found a problem"
+        tr.verified = bool(tr.crack_free and seat is not None and seat.error <= SEAT_LIMIT
+                           and abs(seat.rotation) <= ROTATION_LIMIT)
+        if tr.verified:
+            tr.outcome = "replaced and verified"
+        elif seat is None:
+            tr.outcome = "replaced; the new tile's edges were not found in the check photo"
+        elif not tr.crack_free:
+            tr.outcome = "replaced; the check marks the new tile for replacement"
+        else:
+            tr.outcome = (f"replaced; seated {seat.error * 1e3:.2f} mm, {np.degrees(seat.rotation):.2f} deg "
+                          "off the lattice")
     tr.seat_truth = truth_seat(world.scene, tr.new_body, tr.wall_cell)
 
 

@@ -103,8 +103,8 @@ def predicted_corners(camera, world_T_cam, world_T_tile, side):
     return camera.project(pc)
 
 
-def pbvs_to_tile(world, world_T_tile_guess, gain: float = 4.0, dt: float = 0.05, tol=(5e-4, np.radians(0.5)),
-                 max_iter: int = 40) -> tuple[np.ndarray, int]:
+def pbvs_to_tile(world, world_T_tile_guess, gain: float = 5.0, dt: float = 0.1, tol=(5e-4, np.radians(0.5)),
+                 max_iter: int = 25) -> tuple[np.ndarray, int]:
     """Position-based visual servoing of the wrist camera to a tile's pre-grasp view.
 
     Each period: photograph, find the tile's corners near where the last estimate puts
@@ -118,8 +118,8 @@ def pbvs_to_tile(world, world_T_tile_guess, gain: float = 4.0, dt: float = 0.05,
     cd_T_o = inv_pose(tile_T_tool(world, BACK_OFF) @ TOOL_T_WRIST)
     e_V_c = twist_transform(TOOL_T_WRIST)
     estimate = world_T_tile_guess
-    # look-then-servo: go where the guess says the pre-grasp is, 1 cm further out
-    move_to_pose(world, estimate @ tile_T_tool(world, BACK_OFF + 0.01), 2.0)
+    # look-then-servo: go where the guess says the pre-grasp is, 5 mm further out
+    move_to_pose(world, estimate @ tile_T_tool(world, BACK_OFF + 0.005), 2.0)
     world.wait(0.1)
     for k in range(max_iter):
         q, rail = world.read_joints()
@@ -141,8 +141,21 @@ def pbvs_to_tile(world, world_T_tile_guess, gain: float = 4.0, dt: float = 0.05,
     return estimate, max_iter
 
 
+def jaw_ready(world) -> float:
+    """The jaw angle (rad, negative closes) that leaves the moving jaw ``1 mm`` from the
+    tile's lower edge at the tool point: the open jaws must fit the grout gap, not the
+    neighbour below (the hinge is ``TOOL_OFFSET − palm_length`` behind the tool point)."""
+    g = arm_model.GRIPPER_GEOMETRY
+    lever = arm_model.TOOL_OFFSET - g["palm_length"]
+    inward = 2 * g["half_gap"] - world.spec.wall.tile_size - CLEARANCE - 0.001
+    return -float(np.arcsin(np.clip(inward / lever, -1, 1)))
+
+
 def grasp(world, world_T_tile) -> bool:
-    """Straight in from the pre-grasp, close the jaws; True when they hold something."""
+    """Straight in from the pre-grasp with the jaws ready, close them; True when they
+    hold something."""
+    world.grip(False, jaw_ready(world))
+    world.wait(0.2)
     move_to_pose(world, world_T_tile @ tile_T_tool(world, 0.0), 0.8, straight=True)
     world.wait(0.1)
     world.grip(True)
@@ -205,7 +218,8 @@ def carry_to_bin(world) -> None:
 
 
 def release_and_back_off(world, distance: float = 0.04) -> None:
-    world.grip(False)
+    """Open just clear of the tile (wide open, the jaw would hook the tile below), back off."""
+    world.grip(False, jaw_ready(world) + 0.02)
     world.wait(0.4)
     out = world.tool_pose(world.q_cmd, world.rail_cmd)
     out[0, 3] -= distance

@@ -16,14 +16,16 @@ import numpy as np
 from eyehand.loops import replace_motion as mo
 from eyehand.loops.replace_scene import SET_FORCE
 from eyehand.loops.replace_world import TOOL_T_WRIST
+from eyehand.loops.replace_survey import quad_in_window
 from eyehand.servo.pose import tile_pose_from_corners
 from eyehand.servo.se3 import inv_pose
-from eyehand.vision.corners import find_quads, refine_quad_corners
 
 PRE_SET = 0.008  # the new tile is aligned this far out of its seat (m)
 SAFE_OUT = 0.03  # and travels this far out of the wall (m)
 ALIGN_TOL = 0.0002  # in-plane alignment threshold (m)
-OVERTRAVEL = 0.0  # the press goes this far past flush, into the bed's give (m)
+#: how far past the measured flush the press may go (m): the neighbour's face measures the
+#: flush well; the survey's lattice (1-2 mm in depth) less so, and the bed's contact stops it
+OVERTRAVEL = {"relative": 0.0, "survey": 0.0025}
 
 
 def lattice_pose(tiles, cell, pitch) -> np.ndarray:
@@ -49,38 +51,21 @@ def neighbour_for_wrist(tiles, cell):
     """The lattice step (dcol, drow) to a neighbour the wrist camera sees beside the held
     tile: the camera sits on the tool's +y side, which is the image's −x (col − 1)."""
     present = {(t.row, t.col) for t in tiles}
-    for d in ((-1, 0),):
+    for d in ((-1, 0), (-1, -1), (-1, 1), (0, -1), (0, 1)):
         if (cell[0] + d[1], cell[1] + d[0]) in present:
             return d
     return None
 
 
-def _quad_near(image, predicted, exclude=None):
-    """The refined quad whose centre is nearest ``predicted`` (px), not ``exclude``'s."""
-    quads = find_quads(image, polarity="bright", min_area=150.0)
-    best = None
-    for q in sorted(quads, key=lambda q: float(np.sum((q.mean(axis=0) - predicted.mean(axis=0)) ** 2))):
-        if exclude is not None and np.linalg.norm(q.mean(axis=0) - exclude.mean(axis=0)) < 5:
-            continue
-        size = np.ptp(predicted[:, 0])
-        if np.linalg.norm(q.mean(axis=0) - predicted.mean(axis=0)) > 0.4 * size:
-            return None
-        best = q
-        break
-    if best is None:
-        return None
-    try:
-        return refine_quad_corners(image, best)
-    except (ValueError, np.linalg.LinAlgError):
-        return None
-
-
 def align_in_hole(world, hole, step, held_tool_T_tile, max_iter: int = 8):
-    """Servo the held tile to ``PRE_SET`` in front of ``hole`` on the wrist camera's view of
-    it and of the neighbour one lattice ``step`` (dcol, drow) away. Returns the last
-    in-plane error (m), the iterations and the measured travel left to sit flush with the
-    neighbour (m); the error is None when no neighbour can be used (the tile then stays
-    where the survey's lattice puts the hole)."""
+    """Servo the held tile to ``PRE_SET`` in front of ``hole`` on the wrist camera's view.
+
+    The held tile is always measured in the photo. With a neighbour one lattice ``step``
+    (dcol, drow) away in view, the hole is measured in the same photo from that neighbour
+    ("relative" mode); without one, the hole is where the survey's lattice put it
+    ("survey" mode: only the grasp is measured). Returns ``(in-plane error (m) or None,
+    iterations, travel left to flush (m), mode)``.
+    """
     w = world.spec.wall
     side, pitch = w.tile_size, w.pitch
     target = hole @ offset(0, 0, -PRE_SET)
@@ -88,41 +73,47 @@ def align_in_hole(world, hole, step, held_tool_T_tile, max_iter: int = 8):
     tool_goal = target @ inv_pose(held_tool_T_tile)
     mo.move_to_pose(world, hole @ offset(0, 0, -SAFE_OUT) @ inv_pose(held_tool_T_tile), 1.2)
     mo.move_to_pose(world, tool_goal, 0.6, straight=True)
-    if hole_T_nb is None:
-        return None, 0, PRE_SET
-    err, travel = np.inf, PRE_SET
+    err, travel, mode = None, PRE_SET, "relative" if hole_T_nb is not None else "survey"
     for k in range(max_iter):
         world.wait(0.1)
         q, rail = world.read_joints()
         world_T_cam = world.wrist_world_T_cam(q, rail)
-        image = world.photo_wrist()
-        uv_held = _quad_near(image, mo.predicted_corners(world.wrist, world_T_cam,
+        image = world.photo_wrist(fine=True)
+        uv_held = quad_in_window(image, mo.predicted_corners(world.wrist_fine, world_T_cam,
                                                          world.tool_pose(q, rail) @ held_tool_T_tile, side))
-        uv_nb = _quad_near(image, mo.predicted_corners(world.wrist, world_T_cam, hole @ hole_T_nb, side), uv_held)
-        if uv_held is None or uv_nb is None:
-            raise mo.MissionStop("held tile or its neighbour lost from the wrist camera's view while setting")
-        c_T_held = tile_pose_from_corners(world.wrist, uv_held, side, refine=1)
-        c_T_nb = tile_pose_from_corners(world.wrist, uv_nb, side, refine=1)
-        desired_T_held = inv_pose(inv_pose(hole_T_nb) @ offset(0, 0, -PRE_SET)) @ inv_pose(c_T_nb) @ c_T_held
+        uv_nb = None
+        if mode == "relative":
+            uv_nb = quad_in_window(image, mo.predicted_corners(world.wrist_fine, world_T_cam, hole @ hole_T_nb, side),
+                                   exclude=uv_held)
+            if uv_nb is None and k == 0:
+                mode = "survey"  # the neighbour is hidden (jaws, frame edge): fall back
+        if uv_held is None or (mode == "relative" and uv_nb is None):
+            return err, k, travel, mode  # hidden now: keep the pose reached so far
+        c_T_held = tile_pose_from_corners(world.wrist_fine, uv_held, side, refine=1)
+        if mode == "relative":
+            c_T_nb = tile_pose_from_corners(world.wrist_fine, uv_nb, side, refine=1)
+            world_T_desired = world_T_cam @ c_T_nb @ inv_pose(hole_T_nb) @ offset(0, 0, -PRE_SET)
+        else:
+            world_T_desired = target
+        desired_T_held = inv_pose(world_T_desired) @ world_T_cam @ c_T_held
         err = float(np.hypot(desired_T_held[0, 3], desired_T_held[1, 3]))
         travel = PRE_SET - float(desired_T_held[2, 3])
         if err < ALIGN_TOL:
-            return err, k, travel
+            return err, k, travel, mode
         # move the tile by the measured error: new tool = (desired pose) · held_T_tool
-        world_T_desired = world_T_cam @ c_T_nb @ inv_pose(hole_T_nb) @ offset(0, 0, -PRE_SET)
         held_T_tool = inv_pose(c_T_held) @ inv_pose(TOOL_T_WRIST)
         goal = world_T_desired @ held_T_tool
         # keep the depth where it is: only the in-plane error is corrected here
         goal[:3, 3] -= world_T_desired[:3, 2] * (world_T_desired[:3, 2] @ (goal[:3, 3] - tool_goal[:3, 3]))
         tool_goal = goal
         mo.move_to_pose(world, tool_goal, 0.3, straight=True)
-    return err, max_iter, travel
+    return err, max_iter, travel, mode
 
 
-def press(world, hole, travel: float) -> float | None:
-    """Push the tile ``travel`` (the measured way to flush) plus ``OVERTRAVEL`` along the
-    wall normal, stopping early when the wrist feels ``SET_FORCE`` (the tile is on its
-    bed); returns the peak force (None on the kinematic arm, which has no contact)."""
+def press(world, hole, travel: float, extra: float = 0.0) -> float | None:
+    """Push the tile ``travel`` (the measured way to flush) plus ``extra`` along the wall
+    normal, stopping early when the wrist feels ``SET_FORCE`` (the tile is on its bed);
+    returns the peak force (None on the kinematic arm, which has no contact)."""
     into = hole[:3, 2]
     state = {"peak": 0.0}
 
@@ -133,7 +124,7 @@ def press(world, hole, travel: float) -> float | None:
 
     world.tare_force()
     goal = world.tool_pose(world.q_cmd, world.rail_cmd)
-    goal[:3, 3] += into * (travel + (OVERTRAVEL if world.physics else 0.0))
+    goal[:3, 3] += into * (travel + (extra if world.physics else 0.0))
     mo.move_to_pose(world, goal, 0.8, straight=True, watch=watch)
     world.wait(0.1)
     return state["peak"] if world.physics else None
@@ -164,12 +155,15 @@ def set_tile(world, steps, hole, step, report, slot: int):
     """The whole set step; returns the new tile's body (for scoring)."""
     body = take_from_magazine(world, steps, slot, hole)
     held_tool_T_tile = inv_pose(mo.tile_T_tool(world, 0.0))
-    err, it, travel = steps("align in hole", align_in_hole, world, hole, step, held_tool_T_tile)
+    err, it, travel, mode = steps("align in hole", align_in_hole, world, hole, step, held_tool_T_tile)
+    if mode == "survey":
+        report.notes.append("no neighbour seen beside the hole by the wrist camera: the held tile was "
+                            "aligned on the survey's lattice")
     if err is None:
-        report.notes.append("no neighbour beside the hole for the wrist camera: set on the survey's lattice")
+        report.notes.append("the held tile was hidden from the wrist camera: placed on the grasp as designed")
     report.align_error_mm = None if err is None else round(err * 1e3, 3)
     report.align_iterations = it
-    report.press_force_n = steps("press", press, world, hole, travel)
+    report.press_force_n = steps("press", press, world, hole, travel, OVERTRAVEL[mode])
     world.scene.set_in_place(body)
     steps("release", mo.release_and_back_off, world)
     return body

@@ -16,6 +16,7 @@ import numpy as np
 
 from eyehand.inspect.pipeline import InspectConfig, inspect_image
 from eyehand.servo.pose import square_corners, tile_pose_from_corners
+from eyehand.vision.corners import order_corners, refine_quad_corners
 
 SCHEMA_VERSION = 1
 
@@ -106,10 +107,11 @@ class LatticeSeat:
                 "rotation_deg": round(float(np.degrees(self.rotation)), 3), "neighbours": self.neighbours}
 
 
-def seat_in_lattice(tiles, target_corners: np.ndarray, cell: tuple, tile_size: float,
+def seat_in_lattice(edges: dict, target_corners: np.ndarray, cell: tuple, tile_size: float,
                     pitch: float, exclude: tuple | None = None) -> LatticeSeat | None:
     """Measure the quad ``target_corners`` (image px, TL TR BR BL) against lattice cell
-    ``cell`` = (row, col) of the other ``tiles`` (:class:`SurveyTile`, same photo).
+    ``cell`` = (row, col) of the neighbours' ``edges`` ({(row, col): (4, 2) corners}, same
+    photo, :func:`tile_edges`).
 
     The wall plane is mapped from the image by the homography that sends the neighbours'
     corners to their nominal lattice corners (``pitch`` apart, ``tile_size`` wide); the
@@ -117,11 +119,11 @@ def seat_in_lattice(tiles, target_corners: np.ndarray, cell: tuple, tile_size: f
     """
     src, dst = [], []
     nominal = square_corners(tile_size)[:, :2]
-    for t in tiles:
-        if exclude is not None and (t.row, t.col) == tuple(exclude):
+    for (row, col), corners in edges.items():
+        if exclude is not None and (row, col) == tuple(exclude):
             continue
-        src.append(t.corners)
-        dst.append(nominal + [t.col * pitch, t.row * pitch])
+        src.append(corners)
+        dst.append(nominal + [col * pitch, row * pitch])
     if len(src) < 2:
         return None
     H, _ = cv2.findHomography(np.concatenate(src), np.concatenate(dst), 0)
@@ -134,3 +136,77 @@ def seat_in_lattice(tiles, target_corners: np.ndarray, cell: tuple, tile_size: f
     angle = float(np.arctan2(np.sum(nominal[:, 0] * d[:, 1] - nominal[:, 1] * d[:, 0]),
                              np.sum(nominal[:, 0] * d[:, 0] + nominal[:, 1] * d[:, 1])))
     return LatticeSeat((float(centre[0]), float(centre[1])), angle, len(src))
+
+
+
+def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18, exclude=None):
+    """A tile's four refined corners near where ``predicted`` (4, 2) puts them, or None.
+
+    The search runs in a window around the prediction (``grow`` of its size on each side)
+    keeping the pixels closer to the median gray inside the predicted quad than halfway
+    to the median in a band just outside it (the grout), so the tile is split from its own
+    grout whatever else (a bright room, the floor) the window catches. The quad must be about the predicted size and
+    centre (within a quarter of its size), and further than 5 px from ``exclude``'s centre.
+    """
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+    h, w = gray.shape
+    if not np.all(np.isfinite(predicted)):
+        return None
+    centre = predicted.mean(axis=0)
+    size = float(max(np.ptp(predicted[:, 0]), np.ptp(predicted[:, 1])))
+    if size < 8:
+        return None
+    x0, y0 = np.floor(predicted.min(axis=0) - grow * size).astype(int).clip(0)
+    x1, y1 = np.ceil(predicted.max(axis=0) + grow * size).astype(int)
+    x1, y1 = min(x1, w), min(y1, h)
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return None
+    crop = np.ascontiguousarray(gray[y0:y1, x0:x1])
+    inner = np.zeros(crop.shape, np.uint8)
+    local = (predicted - [x0, y0]).astype(np.float32)
+    cv2.fillConvexPoly(inner, np.round((local - local.mean(0)) * 0.7 + local.mean(0)).astype(np.int32), 1)
+    outer = np.zeros(crop.shape, np.uint8)
+    cv2.fillConvexPoly(outer, np.round((local - local.mean(0)) * 1.12 + local.mean(0)).astype(np.int32), 1)
+    face = cv2.fillConvexPoly(np.zeros_like(inner), np.round(local).astype(np.int32), 1)
+    band = (outer > 0) & (cv2.dilate(face, np.ones((3, 3), np.uint8)) == 0)
+    if not inner.any() or not (band > 0).any():
+        return None
+    tile, grout = float(np.median(crop[inner > 0])), float(np.median(crop[band > 0]))
+    if abs(tile - grout) < 10:
+        return None
+    # a band around the tile's own gray: a brighter room or floor beside it is not tile
+    binary = (np.abs(crop.astype(np.float32) - tile) < 0.5 * abs(tile - grout)).astype(np.uint8) * 255
+    binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    contours, _ = cv2.findContours(binary, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+    best = None
+    for cnt in contours:
+        if cv2.contourArea(cnt) < 0.3 * size * size:
+            continue
+        poly = cv2.approxPolyDP(cnt, 0.02 * cv2.arcLength(cnt, True), True)
+        if len(poly) != 4 or not cv2.isContourConvex(poly):
+            continue
+        q = order_corners(poly.reshape(4, 2).astype(float)) + [x0, y0]
+        if exclude is not None and np.linalg.norm(q.mean(axis=0) - exclude.mean(axis=0)) < 5:
+            continue
+        d = float(np.linalg.norm(q.mean(axis=0) - centre))
+        if d < 0.25 * size and 0.7 < np.ptp(q[:, 0]) / np.ptp(predicted[:, 0]) < 1.3 and (best is None or d < best[0]):
+            best = (d, q)
+    if best is None:
+        return None
+    try:
+        return refine_quad_corners(crop, best[1] - [x0, y0]) + [x0, y0]
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+
+
+def tile_edges(image: np.ndarray, tiles) -> dict:
+    """Each located tile's own four edges in ``image`` (refined sub-pixel corners), keyed by
+    (row, col). ``inspect``'s corners are the grid's — lines fitted along whole grout lines
+    — so a tile set off its lattice still gets its cell's corners there; its seat must be
+    read from its own edges. Tiles whose quad is not found are left out."""
+    out = {}
+    for t in tiles:
+        uv = quad_in_window(image, t.corners)
+        if uv is not None:
+            out[(t.row, t.col)] = uv
+    return out

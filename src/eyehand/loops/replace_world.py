@@ -118,7 +118,10 @@ class ReplaceWorld:
         w = spec.wall
         centre = w.tile_center((w.rows - 1) / 2, (w.cols - 1) / 2)
         self.world_T_overview = look_at(centre + np.array([-0.30, -0.04, 0.08]), centre)
-        self.wrist = pybullet_camera(640, 480, 60.0)
+        #: the wrist camera read at 320x240 while servoing, at 640x480 when it measures the
+        #: set (one sensor, two read-out modes)
+        self.wrist = pybullet_camera(320, 240, 60.0)
+        self.wrist_fine = pybullet_camera(640, 480, 60.0)
         self.move_rail(PARK_RAIL, 0.0)
 
     # -- time and motion -------------------------------------------------------------------
@@ -175,8 +178,15 @@ class ReplaceWorld:
                 self._sync_render_arm()
             self._history = [(self.t, self.q_cmd.copy(), y)]
 
-    def grip(self, close: bool) -> None:
-        self.arm.set_gripper(-np.inf if close else 0.35)
+    def grip(self, close: bool, opening: float = 0.35) -> None:
+        """Close the jaws (full force), or open them to ``opening`` (rad). The kinematic arm
+        closes them only to where they would touch the tile's edges."""
+        if close and not self.physics:
+            g = arm_model.GRIPPER_GEOMETRY
+            inward = 2 * g["half_gap"] - self.spec.wall.tile_size - 0.0005
+            self.arm.set_gripper(-float(np.arcsin(inward / (arm_model.TOOL_OFFSET - g["palm_length"]))))
+        else:
+            self.arm.set_gripper(-np.inf if close else opening)
         if not self.physics:
             self._kinematic_grip(close)
 
@@ -258,9 +268,10 @@ class ReplaceWorld:
     def wrist_world_T_cam(self, q=None, rail=None) -> np.ndarray:
         return self.tool_pose(q, rail) @ TOOL_T_WRIST
 
-    def photo_wrist(self) -> np.ndarray:
-        """The wrist camera's photo (BGR), rendered where the arm truly is, with motion blur
-        from the camera's motion over the exposure."""
+    def photo_wrist(self, fine: bool = False) -> np.ndarray:
+        """The wrist camera's photo (BGR; ``fine``: the 640x480 read-out), rendered where the
+        arm truly is, with motion blur from the camera's motion over the exposure."""
+        cam = self.wrist_fine if fine else self.wrist
         q, rail = self._true_joints()
         T_now = self.tool_pose(q, rail) @ TOOL_T_WRIST
         blur = (0.0, 0.0)
@@ -269,8 +280,8 @@ class ReplaceWorld:
             T_prev = self.tool_pose(q0, r0) @ TOOL_T_WRIST
             rate = self.realism.exposure / max(self.t - t0, 1e-9)
             ahead = T_now[:3, :3].T @ (T_now[:3, 2] * 0.12 + T_now[:3, 3] - T_prev[:3, 3] - T_prev[:3, 2] * 0.12)
-            blur = (self.wrist.fx * ahead[0] / 0.12 * rate, self.wrist.fy * ahead[1] / 0.12 * rate)
-        return self._degrade(self._render(self.wrist, T_now), blur)
+            blur = (cam.fx * ahead[0] / 0.12 * rate, cam.fy * ahead[1] / 0.12 * rate)
+        return self._degrade(self._render(cam, T_now), blur)
 
     def photo_overview(self) -> np.ndarray:
         return self._degrade(self._render(self.overview, self.world_T_overview))

@@ -1,0 +1,133 @@
+"""Bench: the replacement mission on 20 seeded walls, PyBullet then kinematic.
+
+Three tile sizes (25/30/35 mm), 1-4 cracked tiles each, varied lighting, realism on
+(the defaults). Writes reports/replace/results.json (every mission's report) and
+reports/replace/README.md (the numbers against the targets of issue 16).
+
+    PYTHONPATH=src nice -n 10 python bench/replace_report.py [--walls 20] [--out reports/replace]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from eyehand.loops.replace import run_mission
+from eyehand.loops.replace_scene import random_mission
+
+
+def _run(backend: str, seeds, log):
+    out = []
+    for seed in seeds:
+        t0 = time.perf_counter()
+        report = run_mission(random_mission(seed), backend=backend)
+        d = report.to_dict()
+        d["seed"] = seed
+        out.append(d)
+        log(f"{backend} seed {seed}: {d['score_against_truth']} stop={d['stop_reason']} "
+            f"sim {d['sim_time_s']:.1f} s wall {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def _pct(values, q):
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def summarize(runs) -> dict:
+    score = {k: sum(r["score_against_truth"][k] for r in runs) for k in runs[0]["score_against_truth"]}
+    seats = [t["seat_truth"] for r in runs for t in r["tiles"] if t["seat_truth"] is not None
+             and tuple(t["wall_cell"]) in {tuple(c) for c in r["spec"]["cracked"]}]
+    err = [s["error_mm"] for s in seats]
+    rot = [abs(s["rotation_deg"]) for s in seats]
+    diff = [t["image_minus_truth_mm"] for r in runs for t in r["tiles"] if t["image_minus_truth_mm"] is not None]
+    per_tile = [t["sim_time_s"] for r in runs for t in r["tiles"] if t["sim_time_s"] is not None]
+    return {
+        "walls": len(runs), **score,
+        "replaced_verified_pct": 100.0 * score["cracked_replaced_verified"] / max(1, score["cracked"]),
+        "seat_error_mm": {"median": _pct(err, 50), "max": max(err, default=float("nan")), "n": len(err)},
+        "seat_rotation_deg": {"median": _pct(rot, 50), "max": max(rot, default=float("nan"))},
+        "image_minus_truth_mm": {"median": _pct(diff, 50), "max": max(diff, default=float("nan")), "n": len(diff)},
+        "sim_time_per_tile_s": {"median": _pct(per_tile, 50), "max": max(per_tile, default=float("nan"))},
+        "sim_time_s": sum(r["sim_time_s"] for r in runs), "wall_clock_s": sum(r["wall_clock_s"] for r in runs),
+        "stops": [r["stop_reason"] for r in runs if r["stop_reason"]],
+    }
+
+
+def decisions(runs):
+    return [sorted(tuple(t["wall_cell"]) for t in r["tiles"]) for r in runs]
+
+
+def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd: str) -> None:
+    def row(name, target, value):
+        return f"| {name} | {target} | {value} |"
+
+    s = pb
+    lines = [
+        "# Tile replacement mission: 20 seeded walls", "",
+        f"Regenerate: `{cmd}` (one process, one core, `nice -n 10`, on a shared machine).", "",
+        "Walls: `random_mission(seed)` for seeds 0..19 — 3x5 tiles of 25/30/35 mm, 1-4 cracked, light "
+        "direction and ambient drawn per seed; realism on (4096-tick encoders read 1 ms late, camera "
+        "noise sigma 2, motion blur, mortar strength log-normal sigma 0.25).", "",
+        "| measure | target | PyBullet |", "|---|---|---|",
+        row("cracked tiles replaced and verified", ">= 95 %",
+            f"{s['replaced_verified_pct']:.0f} % ({s['cracked_replaced_verified']}/{s['cracked']})"),
+        row("cracked tiles the survey decided", "", f"{s['cracked_decided']}/{s['cracked']}"),
+        row("sound tiles decided / removed", "0", f"{s['sound_decided']} / {s['sound_removed']}"),
+        row("seat error by truth, median", "<= 1.0 mm", f"{s['seat_error_mm']['median']:.2f} mm (n={s['seat_error_mm']['n']})"),
+        row("seat rotation by truth, median", "<= 1 deg", f"{s['seat_rotation_deg']['median']:.2f} deg"),
+        row("seat error by truth, max", "<= 2 mm", f"{s['seat_error_mm']['max']:.2f} mm"),
+        row("image seat measure minus truth, median / max", "within 0.5 mm",
+            f"{s['image_minus_truth_mm']['median']:.2f} / {s['image_minus_truth_mm']['max']:.2f} mm"),
+        row("simulated time per tile, median / max", "reported",
+            f"{s['sim_time_per_tile_s']['median']:.1f} / {s['sim_time_per_tile_s']['max']:.1f} s"),
+        row("wall clock, all walls", "<= 20 min", f"{s['wall_clock_s'] / 60:.1f} min for {s['sim_time_s']:.0f} s "
+            f"simulated ({s['sim_time_s'] / s['wall_clock_s']:.2f}x real time)"),
+        "", "Safe stops: " + ("; ".join(s["stops"]) if s["stops"] else "none"), "",
+    ]
+    if kin is not None:
+        lines += ["## The same walls on `--backend kinematic`", "",
+                  f"Same decisions as PyBullet: **{'yes' if same else 'no'}** (the survey photo is the same scene; "
+                  "the kinematic arm has no contact, so a bond gives at the first pull and the set has no press force).",
+                  "", f"Wall clock {kin['wall_clock_s'] / 60:.1f} min for {kin['sim_time_s']:.0f} s simulated "
+                  f"({kin['sim_time_s'] / kin['wall_clock_s']:.2f}x real time); replaced and verified "
+                  f"{kin['replaced_verified_pct']:.0f} %; seat error by truth median "
+                  f"{kin['seat_error_mm']['median']:.2f} mm, max {kin['seat_error_mm']['max']:.2f} mm.", ""]
+    lines += [f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}."]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
+    ap.add_argument("--walls", type=int, default=20, help="number of seeded walls (default 20)")
+    ap.add_argument("--out", default="reports/replace", help="output folder (default reports/replace)")
+    ap.add_argument("--no-kinematic", action="store_true", help="skip the kinematic pass")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    seeds = list(range(args.walls))
+    pb_runs = _run("pybullet", seeds, log)
+    results = {"pybullet": pb_runs}
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    kin, same = None, None
+    if not args.no_kinematic:
+        kin_runs = _run("kinematic", seeds, log)
+        results["kinematic"] = kin_runs
+        kin = summarize(kin_runs)
+        same = decisions(kin_runs) == decisions(pb_runs)
+        (out / "results.json").write_text(json.dumps(results, indent=1))
+    pb = summarize(pb_runs)
+    (out / "summary.json").write_text(json.dumps({"pybullet": pb, "kinematic": kin, "same_decisions": same}, indent=1))
+    write_readme(out / "README.md", pb, kin, same, "PYTHONPATH=src nice -n 10 python bench/replace_report.py")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
