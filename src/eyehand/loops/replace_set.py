@@ -79,8 +79,10 @@ def align_in_hole(world, hole, step, held_tool_T_tile, max_iter: int = 8):
         q, rail = world.read_joints()
         world_T_cam = world.wrist_world_T_cam(q, rail)
         image = world.photo_wrist(fine=True)
+        # the grasp may hold the tile a few mm off the design: a wider search for it
         uv_held = quad_in_window(image, mo.predicted_corners(world.wrist_fine, world_T_cam,
-                                                         world.tool_pose(q, rail) @ held_tool_T_tile, side))
+                                                             world.tool_pose(q, rail) @ held_tool_T_tile, side),
+                                 grow=0.3, tol=0.35)
         uv_nb = None
         if mode == "relative":
             uv_nb = quad_in_window(image, mo.predicted_corners(world.wrist_fine, world_T_cam, hole @ hole_T_nb, side),

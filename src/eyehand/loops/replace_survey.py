@@ -139,14 +139,15 @@ def seat_in_lattice(edges: dict, target_corners: np.ndarray, cell: tuple, tile_s
 
 
 
-def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18, exclude=None):
+def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18, exclude=None,
+                   tol: float = 0.25):
     """A tile's four refined corners near where ``predicted`` (4, 2) puts them, or None.
 
     The search runs in a window around the prediction (``grow`` of its size on each side)
     keeping the pixels closer to the median gray inside the predicted quad than halfway
     to the median in a band just outside it (the grout), so the tile is split from its own
     grout whatever else (a bright room, the floor) the window catches. The quad must be about the predicted size and
-    centre (within a quarter of its size), and further than 5 px from ``exclude``'s centre.
+    centre (within ``tol`` of its size), and further than 5 px from ``exclude``'s centre.
     """
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
     h, w = gray.shape
@@ -189,7 +190,7 @@ def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18,
         if exclude is not None and np.linalg.norm(q.mean(axis=0) - exclude.mean(axis=0)) < 5:
             continue
         d = float(np.linalg.norm(q.mean(axis=0) - centre))
-        if d < 0.25 * size and 0.7 < np.ptp(q[:, 0]) / np.ptp(predicted[:, 0]) < 1.3 and (best is None or d < best[0]):
+        if d < tol * size and 0.7 < np.ptp(q[:, 0]) / np.ptp(predicted[:, 0]) < 1.3 and (best is None or d < best[0]):
             best = (d, q)
     if best is None:
         return None
