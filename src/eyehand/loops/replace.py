@@ -19,9 +19,11 @@ import numpy as np
 from eyehand.loops import replace_motion as mo
 from eyehand.loops.replace_report import MissionReport, TileReport, truth_seat
 from eyehand.loops.replace_scene import MissionSpec
-from eyehand.loops.replace_set import held_body, lattice_pose, neighbour_for_wrist, set_tile
+from eyehand.loops.replace_set import OVERTRAVEL, align_in_hole, held_body, lattice_pose, neighbour_for_wrist, press, \
+    set_tile
 from eyehand.loops.replace_survey import seat_in_lattice, survey, tile_edges
 from eyehand.loops.replace_world import Realism, ReplaceWorld
+from eyehand.servo.se3 import inv_pose
 
 FORCE_LIMIT = 15.0  # N, first pull; the retry allows RETRY_FACTOR times more
 RETRY_FACTOR = 1.6
@@ -47,39 +49,50 @@ class _Steps:
 
 
 def _remove(world, steps, tile, body_of, report):
-    """PBVS, grasp, pull (retry once stronger), bin. Returns the pulled body or None."""
+    """PBVS, grasp, pull, bin; returns the pulled body, or None when the tile stays.
+
+    A pull that reaches its force limit (the bond held) is retried once at
+    ``RETRY_FACTOR`` times the limit; a tile that slips from the jaws (they close on
+    nothing) is gripped again once at the same limit. Then the tile is left in place."""
     estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile)
     report.pbvs_iterations = it
     limit = FORCE_LIMIT
     for attempt in (1, 2):
         if not steps("grasp", mo.grasp, world, estimate):
-            report.notes.append("grasp closed on nothing")
+            report.notes.append(f"grasp {attempt}: the jaws closed on nothing")
             steps("release", mo.release_and_back_off, world)
-            return None
+            continue
         body = body_of(world)
         result = steps("pull", mo.pull, world, body, estimate, limit)
         report.peak_pull_n = max(report.peak_pull_n or 0.0, result.peak_force) if world.physics else None
+        report.pull_attempts = attempt
         if result.came_out:
-            report.pull_attempts = attempt
             steps("carry to bin", mo.carry_to_bin, world)
             return body
-        report.notes.append(f"pull {attempt}: {result.reason}")
+        report.notes.append(f"pull {attempt} at {limit:.0f} N: {result.reason}")
         steps("release", mo.release_and_back_off, world, 0.0 if attempt == 1 else 0.04)
         if attempt == 1:
             mo.move_to_pose(world, estimate @ mo.tile_T_tool(world, mo.BACK_OFF), 0.5, straight=True)
-        limit *= RETRY_FACTOR
-    report.pull_attempts = 2
+        if "slipped" not in result.reason:
+            limit *= RETRY_FACTOR
     return None
 
 
 def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism = Realism(), mirror=None,
                 on_frame=None, progress=None, inject: tuple = ()) -> MissionReport:
     """Run the whole mission on one wall; see the module docstring. ``inject`` names faults
-    to provoke: ``"slip"`` (the jaws grip with no force), ``"lost"`` (the wrist camera goes
-    dark while servoing), ``"bad_seat"`` (the new tile is knocked out of place once)."""
+    to provoke: ``"slip"`` (the jaws grip with next to no force), ``"lost"`` (the wrist
+    camera goes dark while servoing), ``"bad_seat"`` (the first new tile is knocked 2.5 mm
+    out of place before the check). A tile whose bond holds is tried once more at a higher
+    force limit, then left; a stop before a grasp goes home and on to the next tile; a new
+    tile the check finds off its lattice is re-seated once."""
     wall_clock = time.perf_counter()
     world = ReplaceWorld(spec, backend=backend, realism=realism, mirror=mirror, seed=spec.seed, on_frame=on_frame)
     report = MissionReport(spec=spec, backend=backend, realism=realism)
+    if "slip" in inject and world.physics:
+        world.arm.gripper_force = 0.02  # fault injection: the jaws close with next to no force
+    if "lost" in inject:
+        world.blind_after = 3  # fault injection: the wrist camera goes dark after 3 photos
     try:
         _mission(world, report, progress or (lambda msg: None), inject)
     except KeyboardInterrupt:
@@ -93,6 +106,7 @@ def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism =
         world.command(world.read_joints()[0], world.rail_cmd)
     finally:
         report.sim_time_s = world.t
+        report.final_joints = tuple(world.q_cmd)
         report.wall_clock_s = time.perf_counter() - wall_clock
         world.close()
     return report
@@ -128,9 +142,12 @@ def _mission(world, report, progress, inject):
         try:
             removed = _remove(world, steps, tile, held_body, tr)
         except mo.MissionStop as exc:
-            tr.outcome = f"stopped: {exc}"
+            # nothing is held yet (a stop after the grasp would be in carry or set): safe to
+            # go home and on with the next tile
+            tr.outcome = f"safe stop: {exc}"
             mo.go_home(world)
-            raise
+            tr.sim_time_s = world.t - t0
+            continue
         if removed is None:
             tr.outcome = "left in place: the bond did not break at the allowed pull"
             mo.go_home(world)
@@ -138,7 +155,11 @@ def _mission(world, report, progress, inject):
             continue
         tr.removed_in_bin = world.scene.in_bin(removed)
         step = neighbour_for_wrist(before.tiles, (tile.row, tile.col))
-        new = set_tile(world, steps, hole, step, tr, len(report.tiles) - 1)
+        new = set_tile(world, steps, hole, step, tr)
+        tr.hole, tr.step = hole, step
+        if "bad_seat" in inject and not any(t.reseated for t in report.tiles):
+            world.scene.knock(new, (0.0, 0.0025, 0.0))  # fault injection: the tile is knocked 2.5 mm
+            inject = tuple(i for i in inject if i != "bad_seat")
         mo.go_home(world)
         tr.new_body = new
         tr.sim_time_s = world.t - t0
@@ -149,6 +170,41 @@ def _mission(world, report, progress, inject):
         if tr.new_body is None:
             continue
         _verify(world, after, edges, tr)
+    # off its lattice (a displaced tile also shows grout in its inspected cell, which the
+    # crack detector may flag): re-seat once
+    again = [tr for tr in report.tiles if tr.new_body is not None and tr.seat_image is not None
+             and (tr.seat_image.error > SEAT_LIMIT or abs(tr.seat_image.rotation) > ROTATION_LIMIT)]
+    for tr in again:
+        progress(f"re-seating lattice ({tr.row}, {tr.col}): {tr.outcome}")
+        steps.logs = tr.steps
+        _reseat(world, steps, after, tr, report)
+    if again:
+        after = _photo_survey(world)
+        report.after = after
+        edges = tile_edges(after.image, after.tiles)
+        for tr in again:
+            _verify(world, after, edges, tr)
+
+
+def _reseat(world, steps, after, tr, report):
+    """Pull a badly seated new tile (its fresh adhesive gives) and set it again, once."""
+    tr.reseated = True
+    found = after.tile_at(tr.hole_position, world.spec.wall.pitch / 2)
+    try:
+        estimate, _ = steps("pbvs to new tile", mo.pbvs_to_tile, world, found.world_T_tile)
+        if not steps("grasp new", mo.grasp, world, estimate):
+            raise mo.MissionStop("could not grip the badly seated tile")
+        got = steps("pull to re-seat", mo.pull, world, tr.new_body, estimate, FORCE_LIMIT)
+        if not got.came_out:
+            raise mo.MissionStop(f"the badly seated tile would not come out: {got.reason}")
+        held_tool_T_tile = inv_pose(mo.tile_T_tool(world, 0.0))
+        err, _, travel, mode = steps("align in hole", align_in_hole, world, tr.hole, tr.step, held_tool_T_tile)
+        steps("press", press, world, tr.hole, travel, OVERTRAVEL[mode])
+        world.scene.set_in_place(tr.new_body)
+        steps("release", mo.release_and_back_off, world)
+    except mo.MissionStop as exc:
+        tr.notes.append(f"re-seat stopped: {exc}")
+    mo.go_home(world)
 
 
 def _verify(world, after, edges, tr):

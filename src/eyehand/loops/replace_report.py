@@ -71,6 +71,8 @@ class TileReport:
     removed_in_bin: bool | None = None
     new_body: int | None = None
     hole_position: object = None  # the hole's centre located from the survey photo (m)
+    hole: object = None  # its pose, for a re-seat
+    step: object = None  # the neighbour the wrist camera aligned on
     verified: bool = False
     crack_free: bool | None = None
     reseated: bool = False
@@ -108,6 +110,7 @@ class MissionReport:
     stop_reason: str | None = None
     sim_time_s: float = 0.0
     wall_clock_s: float = 0.0
+    final_joints: tuple = ()  # the arm's last commanded joints (rad)
 
     def score(self) -> dict:
         """Decisions and outcomes against the truth (which tiles are cracked)."""
@@ -124,6 +127,7 @@ class MissionReport:
         return {"schema_version": SCHEMA_VERSION, "backend": self.backend, "spec": self.spec.to_dict(),
                 "realism": self.realism.to_dict(), "stop_reason": self.stop_reason,
                 "sim_time_s": round(self.sim_time_s, 3), "wall_clock_s": round(self.wall_clock_s, 3),
+                "final_joints_rad": [round(float(v), 4) for v in self.final_joints],
                 "score_against_truth": self.score(),
                 "survey_before": None if self.before is None else self.before.to_dict(),
                 "survey_after": None if self.after is None else self.after.to_dict(),

@@ -30,6 +30,8 @@ TEXTURE_PX = 160
 GAP = 0.008
 #: Force along the wall normal (N) at which a pressed new tile's adhesive grips.
 SET_FORCE = 1.0
+#: Tension (N) that the fresh adhesive of a newly set tile holds.
+FRESH_STRENGTH = 6.0
 GROUT_BGR = (70, 72, 78)
 
 
@@ -47,7 +49,7 @@ class MissionSpec:
     strength_median: float = 8.0
     strength_sigma: float = 0.25
     stuck: tuple = ()  # tiles whose bond no allowed pull can break (fault injection)
-    magazine: int = 4
+    magazine: int = 6
     light: tuple = (-1.0, 0.3, 1.0)
     ambient: float = 0.6
     crack_width_mm: tuple = (0.3, 0.7)
@@ -160,6 +162,7 @@ class MissionScene:
     bonds: dict = field(default_factory=dict)  # body id -> Bond
     magazine: list = field(default_factory=list)  # body ids of new tiles, next first
     broken: list = field(default_factory=list)  # (body, force at break)
+    magazine_next: int = 0  # the next slot to take a new tile from
 
     def __post_init__(self):
         self._tmp = Path(tempfile.mkdtemp(prefix="eyehand_replace_"))
@@ -277,11 +280,19 @@ class MissionScene:
                 self.broken.append((body, f))
 
     def set_in_place(self, body) -> None:
-        """Bond a pressed tile where it lies (the fresh adhesive grips). Nothing pulls on a
-        new tile afterwards, and the bed's push on a pressed tile would read as tension, so
-        the new bond is not breakable."""
+        """Bond a pressed tile where it lies (the fresh adhesive grips, ``FRESH_STRENGTH`` in
+        tension: a re-seat can pull it off)."""
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
-        self.bonds[body] = Bond(self._fix(body, pos, orn), np.inf)
+        self.bonds[body] = Bond(self._fix(body, pos, orn), FRESH_STRENGTH)
+
+    def knock(self, body, offset) -> None:
+        """Fault injection: move a set tile by ``offset`` (m, world) and let it set there."""
+        bond = self.bonds.pop(body, None)
+        if bond is not None:
+            p.removeConstraint(bond.constraint, physicsClientId=self.client)
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        p.resetBasePositionAndOrientation(body, list(np.add(pos, offset)), orn, physicsClientId=self.client)
+        self.set_in_place(body)
 
     # -- truth (scoring only) --------------------------------------------------------------
     def pose(self, body) -> np.ndarray:

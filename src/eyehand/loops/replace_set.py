@@ -132,8 +132,13 @@ def press(world, hole, travel: float, extra: float = 0.0) -> float | None:
     return state["peak"] if world.physics else None
 
 
-def take_from_magazine(world, steps, slot: int, hole):
-    """PBVS to magazine ``slot`` (its fixture place is the first guess), grasp, pull it out."""
+def take_from_magazine(world, steps, hole):
+    """PBVS to the next magazine slot (its fixture place is the first guess), grasp, pull
+    the tile out."""
+    slot = world.scene.magazine_next
+    if slot >= len(world.scene.magazine):
+        raise mo.MissionStop("the magazine is empty")
+    world.scene.magazine_next += 1
     guess = np.eye(4)
     guess[:3, :3] = hole[:3, :3]
     guess[:3, 3] = world.scene.magazine_slot(slot) - [world.spec.wall.thickness / 2, 0, 0]
@@ -153,9 +158,9 @@ def held_body(world):
     return min(world.scene.faces, key=lambda b: np.linalg.norm(world.scene.pose(b)[:3, 3] - tool[:3, 3]))
 
 
-def set_tile(world, steps, hole, step, report, slot: int):
+def set_tile(world, steps, hole, step, report):
     """The whole set step; returns the new tile's body (for scoring)."""
-    body = take_from_magazine(world, steps, slot, hole)
+    body = take_from_magazine(world, steps, hole)
     held_tool_T_tile = inv_pose(mo.tile_T_tool(world, 0.0))
     err, it, travel, mode = steps("align in hole", align_in_hole, world, hole, step, held_tool_T_tile)
     if mode == "survey":

@@ -102,6 +102,7 @@ class ReplaceWorld:
             self.session = PyBulletSession(rail=True, time_step=dt)
             self._rail = 0.0
             self._held = None  # (body, tool_T_tile)
+            self._grip_point = None
         self.client = self.session.client
         # the wrist force/torque sensor: the reaction at the wrist-roll joint
         self._ft_joint = self.session.arm_joints[-1]
@@ -123,6 +124,7 @@ class ReplaceWorld:
         self.wrist = pybullet_camera(320, 240, 60.0)
         self.wrist_fine = pybullet_camera(640, 480, 60.0)
         self.move_rail(PARK_RAIL, 0.0)
+        self.blind_after, self._wrist_photos = None, 0
 
     # -- time and motion -------------------------------------------------------------------
     def step(self) -> None:
@@ -235,7 +237,7 @@ class ReplaceWorld:
         """The wrist F/T sensor's force on the held load along ``along`` (N), since the last
         :meth:`tare_force`; 0 on the kinematic arm (no contact, no force)."""
         if not self.physics:
-            return 0.0
+            return self._kinematic_force()
         return float(-(self._wrist_force_world() - self._ft_tare) @ np.asarray(along, float))
 
     # -- cameras ---------------------------------------------------------------------------
@@ -272,6 +274,9 @@ class ReplaceWorld:
         """The wrist camera's photo (BGR; ``fine``: the 640x480 read-out), rendered where the
         arm truly is, with motion blur from the camera's motion over the exposure."""
         cam = self.wrist_fine if fine else self.wrist
+        self._wrist_photos += 1
+        if self.blind_after is not None and self._wrist_photos > self.blind_after:
+            return np.zeros((cam.height, cam.width, 3), np.uint8)  # fault injection: the camera is dark
         q, rail = self._true_joints()
         T_now = self.tool_pose(q, rail) @ TOOL_T_WRIST
         blur = (0.0, 0.0)
@@ -300,9 +305,27 @@ class ReplaceWorld:
                           cv2.resize(wr, (width, h), interpolation=cv2.INTER_AREA)])
 
     # -- the kinematic backend's stand-ins for contact --------------------------------------
+    def _kinematic_force(self) -> float:
+        """The kinematic arm's stand-in for the wrist sensor: a gripped tile still bonded
+        resists with its bond's strength (the pull reaches it at once), else nothing."""
+        if self._held is None or self._held[0] not in self.scene.bonds:
+            return 0.0
+        return self.scene.bonds[self._held[0]].strength
+
     def _sync_render_arm(self) -> None:
         s = self.session
         s.reset_joints(self.arm.read_joints(), gripper=self.arm.read_gripper(), rail=self._rail)
+        if self._held is not None and self._held[0] in self.scene.bonds:
+            tool = self.tool_pose(*self._true_joints())
+            if np.linalg.norm(tool[:3, 3] - self._grip_point) > 5e-4:
+                # the arm moved on with a bonded tile in its jaws (the pull did not stop at
+                # the bond's strength): the bond gives
+                body = self._held[0]
+                bond = self.scene.bonds.pop(body)
+                p.removeConstraint(bond.constraint, physicsClientId=self.client)
+                self.scene.broken.append((body, bond.strength))
+            else:
+                return
         if self._held is not None:
             body, tool_T_tile = self._held
             T = self.tool_pose(*self._true_joints()) @ tool_T_tile
@@ -317,9 +340,7 @@ class ReplaceWorld:
                 tool_T_tile = np.linalg.inv(tool) @ self.scene.pose(body)
                 if np.linalg.norm(tool_T_tile[:3, 3]) < arm_model.GRIPPER_GEOMETRY["half_gap"]:
                     self._held = (body, tool_T_tile)
-                    if body in self.scene.bonds:
-                        p.removeConstraint(self.scene.bonds.pop(body).constraint, physicsClientId=self.client)
-                        self.scene.broken.append((body, 0.0))
+                    self._grip_point = tool[:3, 3].copy()
                     return
         elif self._held is not None:
             body, _ = self._held
