@@ -4,7 +4,12 @@ Three tile sizes (25/30/35 mm), 1-4 cracked tiles each, varied lighting, realism
 (the defaults). Writes reports/replace/results.json (every mission's report) and
 reports/replace/README.md (the numbers against the targets of issue 16).
 
-    PYTHONPATH=src nice -n 10 python bench/replace_report.py [--walls 20] [--out reports/replace]
+    PYTHONPATH=src nice -n 10 python bench/replace_report.py --backend pybullet
+    PYTHONPATH=src nice -n 10 python bench/replace_report.py --backend kinematic
+    PYTHONPATH=src python bench/replace_report.py --report
+
+Each backend pass is one process on one core (the two may run side by side); ``--report``
+reads both results files and writes the README.
 """
 
 from __future__ import annotations
@@ -61,7 +66,8 @@ def summarize(runs) -> dict:
 
 
 def decisions(runs):
-    return [sorted(tuple(t["wall_cell"]) for t in r["tiles"]) for r in runs]
+    """Per wall: the cells the overview proposed and the close-up's verdict on each."""
+    return [sorted((tuple(t["wall_cell"]), (t["closeup"] or {}).get("decision")) for t in r["tiles"]) for r in runs]
 
 
 def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd: str) -> None:
@@ -78,7 +84,9 @@ def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd:
         "| measure | target | PyBullet |", "|---|---|---|",
         row("cracked tiles replaced and verified", ">= 95 %",
             f"{s['replaced_verified_pct']:.0f} % ({s['cracked_replaced_verified']}/{s['cracked']})"),
-        row("cracked tiles the survey decided", "", f"{s['cracked_decided']}/{s['cracked']}"),
+        row("cracked tiles the overview proposed", "", f"{s['proposed_cracked']}/{s['cracked']} "
+            f"(of {s['proposed_by_overview']} proposed)"),
+        row("cracked tiles the close-up confirmed", "", f"{s['cracked_decided']}/{s['cracked']}"),
         row("sound tiles decided / removed", "0", f"{s['sound_decided']} / {s['sound_removed']}"),
         row("seat error by truth, median", "<= 1.0 mm", f"{s['seat_error_mm']['median']:.2f} mm (n={s['seat_error_mm']['n']})"),
         row("seat rotation by truth, median", "<= 1 deg", f"{s['seat_rotation_deg']['median']:.2f} deg"),
@@ -107,25 +115,27 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     ap.add_argument("--walls", type=int, default=20, help="number of seeded walls (default 20)")
     ap.add_argument("--out", default="reports/replace", help="output folder (default reports/replace)")
-    ap.add_argument("--no-kinematic", action="store_true", help="skip the kinematic pass")
+    ap.add_argument("--backend", choices=("pybullet", "kinematic"), help="run the walls on this backend")
+    ap.add_argument("--report", action="store_true", help="summarise the results files into README.md")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-    seeds = list(range(args.walls))
-    pb_runs = _run("pybullet", seeds, log)
-    results = {"pybullet": pb_runs}
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    kin, same = None, None
-    if not args.no_kinematic:
-        kin_runs = _run("kinematic", seeds, log)
-        results["kinematic"] = kin_runs
-        kin = summarize(kin_runs)
-        same = decisions(kin_runs) == decisions(pb_runs)
-        (out / "results.json").write_text(json.dumps(results, indent=1))
-    pb = summarize(pb_runs)
-    (out / "summary.json").write_text(json.dumps({"pybullet": pb, "kinematic": kin, "same_decisions": same}, indent=1))
-    write_readme(out / "README.md", pb, kin, same, "PYTHONPATH=src nice -n 10 python bench/replace_report.py")
+    if args.backend:
+        runs = _run(args.backend, list(range(args.walls)), log)
+        (out / f"results_{args.backend}.json").write_text(json.dumps(runs, indent=1))
+    if args.report:
+        pb_runs = json.loads((out / "results_pybullet.json").read_text())
+        kin_path = out / "results_kinematic.json"
+        kin_runs = json.loads(kin_path.read_text()) if kin_path.exists() else None
+        pb = summarize(pb_runs)
+        kin = summarize(kin_runs) if kin_runs else None
+        same = decisions(kin_runs) == decisions(pb_runs) if kin_runs else None
+        (out / "summary.json").write_text(json.dumps({"pybullet": pb, "kinematic": kin, "same_decisions": same},
+                                                     indent=1))
+        write_readme(out / "README.md", pb, kin, same,
+                     "PYTHONPATH=src nice -n 10 python bench/replace_report.py --backend pybullet "
+                     "(and --backend kinematic), then --report")
     return 0
 
 

@@ -21,7 +21,7 @@ from eyehand.loops.replace_report import MissionReport, TileReport, truth_seat
 from eyehand.loops.replace_scene import MissionSpec
 from eyehand.loops.replace_set import OVERTRAVEL, align_in_hole, held_body, lattice_pose, neighbour_for_wrist, press, \
     set_tile
-from eyehand.loops.replace_survey import seat_in_lattice, survey, tile_edges
+from eyehand.loops.replace_survey import Closeup, closeup, quad_in_window, seat_in_lattice, survey, tile_edges
 from eyehand.loops.replace_world import Realism, ReplaceWorld
 from eyehand.servo.se3 import inv_pose
 
@@ -56,6 +56,11 @@ def _remove(world, steps, tile, body_of, report):
     nothing) is gripped again once at the same limit. Then the tile is left in place."""
     estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile)
     report.pbvs_iterations = it
+    look = steps("close-up", _look_closer, world, estimate)
+    report.closeup = look
+    if look.decision != "replace":
+        report.outcome = f"close-up: {look.decision} ({'; '.join(look.reasons) or 'no crack'}), left in place"
+        return None
     limit = FORCE_LIMIT
     for attempt in (1, 2):
         if not steps("grasp", mo.grasp, world, estimate):
@@ -76,6 +81,18 @@ def _remove(world, steps, tile, body_of, report):
         if "slipped" not in result.reason:
             limit *= RETRY_FACTOR
     return None
+
+
+def _look_closer(world, estimate):
+    """The wrist camera's close-up of the tile it is in front of, inspected on its own."""
+    q, rail = world.read_joints()
+    image = world.photo_wrist(fine=True)
+    predicted = mo.predicted_corners(world.wrist_fine, world.wrist_world_T_cam(q, rail), estimate,
+                                     world.spec.wall.tile_size)
+    uv = quad_in_window(image, predicted, grow=0.3, tol=0.35)
+    if uv is None:
+        return Closeup("unknown", 0.0, ("the tile's edges were not found in the close-up",))
+    return closeup(image, uv, world.spec.wall.tile_size)
 
 
 def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism = Realism(), mirror=None,
@@ -149,7 +166,8 @@ def _mission(world, report, progress, inject):
             tr.sim_time_s = world.t - t0
             continue
         if removed is None:
-            tr.outcome = "left in place: the bond did not break at the allowed pull"
+            if tr.closeup is None or tr.closeup.decision == "replace":
+                tr.outcome = "left in place: the bond did not break at the allowed pull"
             mo.go_home(world)
             tr.sim_time_s = world.t - t0
             continue

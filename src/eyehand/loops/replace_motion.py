@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eyehand.loops.replace_survey import quad_in_window
 from eyehand.loops.replace_world import HOME, PARK_RAIL, TOOL_T_WRIST
 from eyehand.robot import ik_analytic
 from eyehand.robot import model as arm_model
@@ -20,7 +21,6 @@ from eyehand.robot.trajectories import cartesian_line, quintic
 from eyehand.servo.laws import pbvs_velocity
 from eyehand.servo.pose import tile_pose_from_corners
 from eyehand.servo.se3 import exp_twist, inv_pose, theta_u_from_matrix, twist_transform
-from eyehand.vision.corners import detect_quad_corners
 
 CLEARANCE = 0.0005  # fixed jaw above the tile's top edge (m)
 BACK_OFF = 0.04  # pre-grasp distance from the grasp pose along the wall normal (m)
@@ -124,9 +124,17 @@ def pbvs_to_tile(world, world_T_tile_guess, gain: float = 5.0, dt: float = 0.1, 
     for k in range(max_iter):
         q, rail = world.read_joints()
         world_T_cam = world.wrist_world_T_cam(q, rail)
-        near = predicted_corners(world.wrist, world_T_cam, estimate, side).mean(axis=0)
-        uv = detect_quad_corners(world.photo_wrist(), polarity="bright", near=near)
-        if uv is None or np.linalg.norm(uv.mean(axis=0) - near) > 0.5 * np.ptp(uv[:, 0]):
+        predicted = predicted_corners(world.wrist, world_T_cam, estimate, side)
+        uv = quad_in_window(world.photo_wrist(), predicted, grow=0.3, tol=0.35)
+        for _ in range(2):  # one frame may fail (blur, a glint): look twice more before giving up
+            if uv is not None:
+                break
+            world.wait(0.05)
+            q, rail = world.read_joints()
+            world_T_cam = world.wrist_world_T_cam(q, rail)
+            predicted = predicted_corners(world.wrist, world_T_cam, estimate, side)
+            uv = quad_in_window(world.photo_wrist(), predicted, grow=0.4, tol=0.4)
+        if uv is None:
             raise MissionStop(f"tile lost from the wrist camera's view after {k} PBVS iterations")
         c_T_o = tile_pose_from_corners(world.wrist, uv, side, refine=1)
         estimate = world_T_cam @ c_T_o

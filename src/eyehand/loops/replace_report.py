@@ -63,6 +63,7 @@ class TileReport:
     steps: list = field(default_factory=list)
     outcome: str = "not reached"
     pbvs_iterations: int | None = None
+    closeup: object = None  # the wrist camera's close-up inspection (Closeup)
     pull_attempts: int | None = None
     peak_pull_n: float | None = None
     press_force_n: float | None = None
@@ -87,7 +88,8 @@ class TileReport:
             "lattice": [self.row, self.col], "wall_cell": list(self.wall_cell), "reasons": list(self.reasons),
             "outcome": self.outcome, "verified": self.verified, "crack_free": self.crack_free,
             "reseated": self.reseated, "steps": [s.to_dict() for s in self.steps],
-            "pbvs_iterations": self.pbvs_iterations, "pull_attempts": self.pull_attempts,
+            "pbvs_iterations": self.pbvs_iterations,
+            "closeup": None if self.closeup is None else self.closeup.to_dict(), "pull_attempts": self.pull_attempts,
             "peak_pull_n": None if self.peak_pull_n is None else round(self.peak_pull_n, 3),
             "press_force_n": None if self.press_force_n is None else round(self.press_force_n, 3),
             "align_error_mm": self.align_error_mm, "align_iterations": self.align_iterations, "removed_in_bin": self.removed_in_bin,
@@ -115,8 +117,11 @@ class MissionReport:
     def score(self) -> dict:
         """Decisions and outcomes against the truth (which tiles are cracked)."""
         cracked = {tuple(k) for k in self.spec.cracked}
-        decided = [tuple(t.wall_cell) for t in self.tiles]
-        return {"cracked": len(cracked), "decided": len(decided),
+        # decided = the overview proposed it and the close-up confirmed it
+        decided = [tuple(t.wall_cell) for t in self.tiles if t.closeup is not None and t.closeup.decision == "replace"]
+        proposed = [tuple(t.wall_cell) for t in self.tiles]
+        return {"cracked": len(cracked), "proposed_by_overview": len(proposed),
+                "proposed_cracked": sum(k in cracked for k in proposed), "decided": len(decided),
                 "cracked_decided": sum(k in cracked for k in decided),
                 "sound_decided": sum(k not in cracked for k in decided),
                 "cracked_replaced_verified": sum(t.verified and tuple(t.wall_cell) in cracked for t in self.tiles),

@@ -160,7 +160,13 @@ def held_body(world):
 
 def set_tile(world, steps, hole, step, report):
     """The whole set step; returns the new tile's body (for scoring)."""
-    body = take_from_magazine(world, steps, hole)
+    try:
+        body = take_from_magazine(world, steps, hole)
+    except mo.MissionStop as exc:
+        # a slip or a missed grip at the magazine: back off and take the next tile, once
+        report.notes.append(f"magazine: {exc}; taking the next tile")
+        mo.release_and_back_off(world)
+        body = take_from_magazine(world, steps, hole)
     held_tool_T_tile = inv_pose(mo.tile_T_tool(world, 0.0))
     err, it, travel, mode = steps("align in hole", align_in_hole, world, hole, step, held_tool_T_tile)
     if mode == "survey":

@@ -144,9 +144,9 @@ def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18,
     """A tile's four refined corners near where ``predicted`` (4, 2) puts them, or None.
 
     The search runs in a window around the prediction (``grow`` of its size on each side)
-    keeping the pixels closer to the median gray inside the predicted quad than halfway
-    to the median in a band just outside it (the grout), so the tile is split from its own
-    grout whatever else (a bright room, the floor) the window catches. The quad must be about the predicted size and
+    keeping the pixels within a few robust sigmas of the median gray inside the predicted
+    quad (and closer to it than halfway to the grout's median just outside), so the tile
+    is split from its own grout whatever else (a room, the floor) the window catches. The quad must be about the predicted size and
     centre (within ``tol`` of its size), and further than 5 px from ``exclude``'s centre.
     """
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
@@ -172,11 +172,33 @@ def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18,
     band = (outer > 0) & (cv2.dilate(face, np.ones((3, 3), np.uint8)) == 0)
     if not inner.any() or not (band > 0).any():
         return None
-    tile, grout = float(np.median(crop[inner > 0])), float(np.median(crop[band > 0]))
+    face_px = crop[inner > 0].astype(np.float32)
+    tile, grout = float(np.median(face_px)), float(np.median(crop[band > 0]))
     if abs(tile - grout) < 10:
         return None
-    # a band around the tile's own gray: a brighter room or floor beside it is not tile
-    binary = (np.abs(crop.astype(np.float32) - tile) < 0.5 * abs(tile - grout)).astype(np.uint8) * 255
+    # a band around the tile's own gray, as wide as its texture needs (4 robust sigmas):
+    # a room or a floor beside it of a similar but not equal gray is not tile
+    spread = 4 * 1.4826 * float(np.median(np.abs(face_px - tile)))
+    best = None
+    for band_half in (float(np.clip(spread, 8.0, 0.5 * abs(tile - grout))), 0.5 * abs(tile - grout)):
+        best = _best_quad(crop, tile, band_half, size, centre - [x0, y0], np.ptp(predicted[:, 0]), tol,
+                          None if exclude is None else exclude - [x0, y0])
+        if best is not None:
+            break
+    if best is None:
+        return None
+    try:
+        return refine_quad_corners(crop, best) + [x0, y0]
+    except (ValueError, np.linalg.LinAlgError):
+        # a side whose profile is not one clean step (the room's bright strip just past a
+        # narrow margin): keep the contour's corners, good to about a pixel
+        return best + [x0, y0]
+
+
+def _best_quad(crop, tile, band_half, size, centre, width, tol, exclude):
+    """The quad (crop px) of the pixels within ``band_half`` of the tile's gray nearest
+    ``centre``, of about ``width``; None if there is none."""
+    binary = (np.abs(crop.astype(np.float32) - tile) < band_half).astype(np.uint8) * 255
     binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     contours, _ = cv2.findContours(binary, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
     best = None
@@ -186,18 +208,13 @@ def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18,
         poly = cv2.approxPolyDP(cnt, 0.02 * cv2.arcLength(cnt, True), True)
         if len(poly) != 4 or not cv2.isContourConvex(poly):
             continue
-        q = order_corners(poly.reshape(4, 2).astype(float)) + [x0, y0]
+        q = order_corners(poly.reshape(4, 2).astype(float))
         if exclude is not None and np.linalg.norm(q.mean(axis=0) - exclude.mean(axis=0)) < 5:
             continue
         d = float(np.linalg.norm(q.mean(axis=0) - centre))
-        if d < tol * size and 0.7 < np.ptp(q[:, 0]) / np.ptp(predicted[:, 0]) < 1.3 and (best is None or d < best[0]):
+        if d < tol * size and 0.7 < np.ptp(q[:, 0]) / width < 1.3 and (best is None or d < best[0]):
             best = (d, q)
-    if best is None:
-        return None
-    try:
-        return refine_quad_corners(crop, best[1] - [x0, y0]) + [x0, y0]
-    except (ValueError, np.linalg.LinAlgError):
-        return None
+    return None if best is None else best[1]
 
 
 def tile_edges(image: np.ndarray, tiles) -> dict:
@@ -211,3 +228,35 @@ def tile_edges(image: np.ndarray, tiles) -> dict:
         if uv is not None:
             out[(t.row, t.col)] = uv
     return out
+
+
+CLOSEUP_PX = 320  # side of the rectified close-up a tile is inspected on
+
+
+@dataclass(frozen=True)
+class Closeup:
+    """The wrist camera's close look at one tile: ``inspect_image`` on the tile rectified
+    from its own edges (layout ``single``)."""
+
+    decision: str
+    crack_mm: float
+    reasons: tuple
+    image: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        return {"decision": self.decision, "crack_length_mm": round(self.crack_mm, 2), "reasons": list(self.reasons)}
+
+
+def closeup(image: np.ndarray, corners: np.ndarray, tile_size: float) -> Closeup:
+    """Rectify the tile at ``corners`` (px, TL TR BR BL) out of ``image`` and inspect it."""
+    n = CLOSEUP_PX
+    # 3 % in from the edges: the face only, not the grout or the jaws beside it
+    m = 0.03 * n
+    dst = np.float32([[-m, -m], [n - 1 + m, -m], [n - 1 + m, n - 1 + m], [-m, n - 1 + m]])
+    H = cv2.getPerspectiveTransform(np.float32(corners), dst)
+    crop = cv2.warpPerspective(image, H, (n, n), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    result = inspect_image(crop, InspectConfig(layout="single", tile_size_mm=(tile_size * 1e3 * (1 - 0.06),) * 2))
+    if result.status != "ok" or not result.tiles:
+        return Closeup("unknown", 0.0, (f"close-up not inspected: {result.error}",), crop)
+    t = result.tiles[0]
+    return Closeup(t.decision, float(t.crack.length_mm), tuple(t.reasons), crop)

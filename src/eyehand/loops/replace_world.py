@@ -115,7 +115,7 @@ class ReplaceWorld:
             p.changeVisualShape(self.session.body, link, rgbaColor=[0.15, 0.15, 0.17, 1], physicsClientId=self.client)
         self.q_cmd, self.rail_cmd = HOME.copy(), 0.0
         self._history = [(0.0, HOME.copy(), 0.0)]
-        self.overview = pybullet_camera(800, 600, 30.0)
+        self.overview = pybullet_camera(1280, 960, 30.0)
         w = spec.wall
         centre = w.tile_center((w.rows - 1) / 2, (w.cols - 1) / 2)
         self.world_T_overview = look_at(centre + np.array([-0.30, -0.04, 0.08]), centre)
