@@ -32,7 +32,12 @@ def _run(backend: str, seeds, log):
     out = []
     for seed in seeds:
         t0 = time.perf_counter()
-        report = run_mission(random_mission(seed), backend=backend)
+        try:
+            report = run_mission(random_mission(seed), backend=backend)
+        except Exception as exc:  # a bug must not hide the other walls' numbers: record it
+            log(f"{backend} seed {seed}: ERROR {exc!r}")
+            out.append({"seed": seed, "error": repr(exc)})
+            continue
         d = report.to_dict()
         d["seed"] = seed
         out.append(d)
@@ -46,6 +51,8 @@ def _pct(values, q):
 
 
 def summarize(runs) -> dict:
+    errors = [r for r in runs if "error" in r]
+    runs = [r for r in runs if "error" not in r]
     score = {k: sum(r["score_against_truth"][k] for r in runs) for k in runs[0]["score_against_truth"]}
     seats = [t["seat_truth"] for r in runs for t in r["tiles"] if t["seat_truth"] is not None
              and tuple(t["wall_cell"]) in {tuple(c) for c in r["spec"]["cracked"]}]
@@ -61,13 +68,14 @@ def summarize(runs) -> dict:
         "image_minus_truth_mm": {"median": _pct(diff, 50), "max": max(diff, default=float("nan")), "n": len(diff)},
         "sim_time_per_tile_s": {"median": _pct(per_tile, 50), "max": max(per_tile, default=float("nan"))},
         "sim_time_s": sum(r["sim_time_s"] for r in runs), "wall_clock_s": sum(r["wall_clock_s"] for r in runs),
-        "stops": [r["stop_reason"] for r in runs if r["stop_reason"]],
+        "stops": [f"seed {r['seed']}: {r['stop_reason']}" for r in runs if r["stop_reason"]],
+        "errors": [f"seed {r['seed']}: {r['error']}" for r in errors],
     }
 
 
 def decisions(runs):
     """Per wall: the cells the overview proposed and the close-up's verdict on each."""
-    return [sorted((tuple(t["wall_cell"]), (t["closeup"] or {}).get("decision")) for t in r["tiles"]) for r in runs]
+    return [None if "error" in r else sorted((tuple(t["wall_cell"]), (t["closeup"] or {}).get("decision")) for t in r["tiles"]) for r in runs]
 
 
 def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd: str) -> None:
@@ -97,7 +105,8 @@ def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd:
             f"{s['sim_time_per_tile_s']['median']:.1f} / {s['sim_time_per_tile_s']['max']:.1f} s"),
         row("wall clock, all walls", "<= 20 min", f"{s['wall_clock_s'] / 60:.1f} min for {s['sim_time_s']:.0f} s "
             f"simulated ({s['sim_time_s'] / s['wall_clock_s']:.2f}x real time)"),
-        "", "Safe stops: " + ("; ".join(s["stops"]) if s["stops"] else "none"), "",
+        "", "Safe stops: " + ("; ".join(s["stops"]) if s["stops"] else "none"),
+        "", "Errors: " + ("; ".join(s["errors"]) if s["errors"] else "none"), "",
     ]
     if kin is not None:
         lines += ["## The same walls on `--backend kinematic`", "",
