@@ -19,9 +19,9 @@ import numpy as np
 from eyehand.loops import replace_motion as mo
 from eyehand.loops.replace_report import MissionReport, TileReport, truth_seat
 from eyehand.loops.replace_scene import MissionSpec
-from eyehand.loops.replace_set import OVERTRAVEL, align_in_hole, held_body, lattice_pose, neighbour_for_wrist, press, \
-    set_tile
-from eyehand.loops.replace_survey import Closeup, closeup, quad_in_window, seat_in_lattice, survey, tile_edges
+from eyehand.loops.replace_set import OVERTRAVEL, align_in_hole, held_body, lattice_pose, look_closer, \
+    neighbour_for_wrist, press, set_tile
+from eyehand.loops.replace_survey import seat_in_lattice, survey, tile_edges
 from eyehand.loops.replace_world import Realism, ReplaceWorld
 from eyehand.servo.se3 import inv_pose
 
@@ -56,7 +56,7 @@ def _remove(world, steps, tile, body_of, report):
     nothing) is gripped again once at the same limit. Then the tile is left in place."""
     estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile)
     report.pbvs_iterations = it
-    look = steps("close-up", _look_closer, world, estimate)
+    look = steps("close-up", look_closer, world, estimate)
     report.closeup = look
     if look.decision != "replace":
         report.outcome = f"close-up: {look.decision} ({'; '.join(look.reasons) or 'no crack'}), left in place"
@@ -81,18 +81,6 @@ def _remove(world, steps, tile, body_of, report):
         if "slipped" not in result.reason:
             limit *= RETRY_FACTOR
     return None
-
-
-def _look_closer(world, estimate):
-    """The wrist camera's close-up of the tile it is in front of, inspected on its own."""
-    q, rail = world.read_joints()
-    image = world.photo_wrist(fine=True)
-    predicted = mo.predicted_corners(world.wrist_fine, world.wrist_world_T_cam(q, rail), estimate,
-                                     world.spec.wall.tile_size)
-    uv = quad_in_window(image, predicted, grow=0.3, tol=0.35)
-    if uv is None:
-        return Closeup("unknown", 0.0, ("the tile's edges were not found in the close-up",))
-    return closeup(image, uv, world.spec.wall.tile_size)
 
 
 def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism = Realism(), mirror=None,
@@ -237,7 +225,8 @@ def _verify(world, after, edges, tr):
         own = edges.get(cell)
         seat = None if own is None else seat_in_lattice(edges, own, cell, w.tile_size, w.pitch, exclude=cell)
         tr.seat_image = seat
-        tr.crack_free = found.decision == "ok"
+        # the overview's crack flag, confirmed by the close-up after the set (as in the survey)
+        tr.crack_free = found.decision == "ok" or (tr.closeup_after is not None and tr.closeup_after.decision == "ok")
         tr.verified = bool(tr.crack_free and seat is not None and seat.error <= SEAT_LIMIT
                            and abs(seat.rotation) <= ROTATION_LIMIT)
         if tr.verified:

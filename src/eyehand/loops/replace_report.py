@@ -64,6 +64,7 @@ class TileReport:
     outcome: str = "not reached"
     pbvs_iterations: int | None = None
     closeup: object = None  # the wrist camera's close-up inspection (Closeup)
+    closeup_after: object = None  # and of the new tile after the set
     pull_attempts: int | None = None
     peak_pull_n: float | None = None
     press_force_n: float | None = None
@@ -89,7 +90,8 @@ class TileReport:
             "outcome": self.outcome, "verified": self.verified, "crack_free": self.crack_free,
             "reseated": self.reseated, "steps": [s.to_dict() for s in self.steps],
             "pbvs_iterations": self.pbvs_iterations,
-            "closeup": None if self.closeup is None else self.closeup.to_dict(), "pull_attempts": self.pull_attempts,
+            "closeup": None if self.closeup is None else self.closeup.to_dict(),
+            "closeup_after": None if self.closeup_after is None else self.closeup_after.to_dict(), "pull_attempts": self.pull_attempts,
             "peak_pull_n": None if self.peak_pull_n is None else round(self.peak_pull_n, 3),
             "press_force_n": None if self.press_force_n is None else round(self.press_force_n, 3),
             "align_error_mm": self.align_error_mm, "align_iterations": self.align_iterations, "removed_in_bin": self.removed_in_bin,

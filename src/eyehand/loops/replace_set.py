@@ -16,7 +16,7 @@ import numpy as np
 from eyehand.loops import replace_motion as mo
 from eyehand.loops.replace_scene import SET_FORCE
 from eyehand.loops.replace_world import TOOL_T_WRIST
-from eyehand.loops.replace_survey import quad_in_window
+from eyehand.loops.replace_survey import Closeup, closeup, quad_in_window
 from eyehand.servo.pose import tile_pose_from_corners
 from eyehand.servo.se3 import inv_pose
 
@@ -179,4 +179,18 @@ def set_tile(world, steps, hole, step, report):
     report.press_force_n = steps("press", press, world, hole, travel, OVERTRAVEL[mode])
     world.scene.set_in_place(body)
     steps("release", mo.release_and_back_off, world)
+    # backed off to about the pre-grasp view: the wrist camera's close-up of the new tile
+    report.closeup_after = steps("close-up new", look_closer, world, hole)
     return body
+
+
+def look_closer(world, estimate):
+    """The wrist camera's close-up of the tile it is in front of, inspected on its own."""
+    q, rail = world.read_joints()
+    image = world.photo_wrist(fine=True)
+    predicted = mo.predicted_corners(world.wrist_fine, world.wrist_world_T_cam(q, rail), estimate,
+                                     world.spec.wall.tile_size)
+    uv = quad_in_window(image, predicted, grow=0.3, tol=0.35)
+    if uv is None:
+        return Closeup("unknown", 0.0, ("the tile's edges were not found in the close-up",))
+    return closeup(image, uv, world.spec.wall.tile_size)

@@ -30,6 +30,7 @@ from eyehand.vision.camera import PinholeCamera
 HOME = np.array([0.0, -0.2, 1.2, 0.6, 0.0])
 PARK_RAIL = -0.42  # the arm waits here, out of the overview camera's view
 BACKENDS = ("pybullet", "kinematic")
+MIRROR_PERIOD = 0.1  # s between joint targets streamed to real servos
 
 #: Wrist camera in the tool frame: beside the palm (tool +y 3 cm), 7 cm behind the tool
 #: point, looking along the approach axis; image x along tool −y, image y along tool +x.
@@ -125,6 +126,7 @@ class ReplaceWorld:
         self.wrist_fine = pybullet_camera(640, 480, 60.0)
         self.move_rail(PARK_RAIL, 0.0)
         self.blind_after, self._wrist_photos = None, 0
+        self._mirror_t = -np.inf
 
     # -- time and motion -------------------------------------------------------------------
     def step(self) -> None:
@@ -148,8 +150,11 @@ class ReplaceWorld:
             self.rail_cmd = float(np.clip(rail, *arm_model.RAIL_LIMITS))
             if self.physics:
                 self.arm.set_rail(self.rail_cmd)
-        if self.mirror is not None:
-            self.mirror.command_joints(self.q_cmd)
+        if self.mirror is not None and self.t - self._mirror_t >= MIRROR_PERIOD:
+            # real servos get the path at 10 Hz, one step each (the path is already smooth
+            # and within the speed limits); the driver clamps every target
+            self.mirror.command_joints(self.q_cmd, max_speed=1e3)
+            self._mirror_t = self.t
 
     def follow(self, q_path, rail_path=None, stride: int = 1, watch=None) -> bool:
         """Command each row of ``q_path`` for ``dt`` (kinematic: every ``stride``-th row for
@@ -186,11 +191,13 @@ class ReplaceWorld:
         if close and not self.physics:
             g = arm_model.GRIPPER_GEOMETRY
             inward = 2 * g["half_gap"] - self.spec.wall.tile_size - 0.0005
-            self.arm.set_gripper(-float(np.arcsin(inward / (arm_model.TOOL_OFFSET - g["palm_length"]))))
+            sent = self.arm.set_gripper(-float(np.arcsin(inward / (arm_model.TOOL_OFFSET - g["palm_length"]))))
         else:
-            self.arm.set_gripper(-np.inf if close else opening)
+            sent = self.arm.set_gripper(-np.inf if close else opening)
         if not self.physics:
             self._kinematic_grip(close)
+        if self.mirror is not None:
+            self.mirror.set_gripper(sent)
 
     # -- sensors ---------------------------------------------------------------------------
     def _true_joints(self):
@@ -355,6 +362,7 @@ class ReplaceWorld:
     def close(self) -> None:
         try:
             if self.mirror is not None:
+                self.mirror.command_joints(self.q_cmd, max_speed=1e3)  # the last target, exactly
                 self.mirror.hold()
         finally:
             self.arm.close()
