@@ -28,7 +28,9 @@ from eyehand.loops.replace import run_mission
 from eyehand.loops.replace_scene import random_mission
 
 
-def _run(backend: str, seeds, log):
+def _run(backend: str, seeds, log, path: Path):
+    """Run the walls in order, rewriting ``path`` after each (a cut-short run keeps its
+    finished walls)."""
     out = []
     for seed in seeds:
         t0 = time.perf_counter()
@@ -37,12 +39,14 @@ def _run(backend: str, seeds, log):
         except Exception as exc:  # a bug must not hide the other walls' numbers: record it
             log(f"{backend} seed {seed}: ERROR {exc!r}")
             out.append({"seed": seed, "error": repr(exc)})
+            path.write_text(json.dumps(out, indent=1))
             continue
         d = report.to_dict()
         d["seed"] = seed
         out.append(d)
         log(f"{backend} seed {seed}: {d['score_against_truth']} stop={d['stop_reason']} "
             f"sim {d['sim_time_s']:.1f} s wall {time.perf_counter() - t0:.1f} s")
+        path.write_text(json.dumps(out, indent=1))
     return out
 
 
@@ -84,7 +88,9 @@ def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd:
 
     s = pb
     lines = [
-        "# Tile replacement mission: 20 seeded walls", "",
+        "# Tile replacement mission: seeded walls", "",
+        f"Walls run: {s['walls']} on PyBullet" + ("" if kin is None else f", {kin['walls']} on kinematic")
+        + " (seeds 0, 1, ... in order; a pass cut short by the time limit keeps its finished walls).", "",
         f"Regenerate: `{cmd}` (one process, one core, `nice -n 10`, on a shared machine).", "",
         "Walls: `random_mission(seed)` for seeds 0..19 — 3x5 tiles of 25/30/35 mm, 1-4 cracked, light "
         "direction and ambient drawn per seed; realism on (4096-tick encoders read 1 ms late, camera "
@@ -110,7 +116,8 @@ def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd:
     ]
     if kin is not None:
         lines += ["## The same walls on `--backend kinematic`", "",
-                  f"Same decisions as PyBullet: **{'yes' if same else 'no'}** (the survey photo is the same scene; "
+                  f"Same decisions as PyBullet on the walls both ran: **{'yes' if same else 'no'}** "
+                  "(the survey photo is the same scene; "
                   "the kinematic arm has no contact, so a bond gives at the first pull and the set has no press force).",
                   "", f"Wall clock {kin['wall_clock_s'] / 60:.1f} min for {kin['sim_time_s']:.0f} s simulated "
                   f"({kin['sim_time_s'] / kin['wall_clock_s']:.2f}x real time); replaced and verified "
@@ -131,15 +138,15 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
     if args.backend:
-        runs = _run(args.backend, list(range(args.walls)), log)
-        (out / f"results_{args.backend}.json").write_text(json.dumps(runs, indent=1))
+        _run(args.backend, list(range(args.walls)), log, out / f"results_{args.backend}.json")
     if args.report:
         pb_runs = json.loads((out / "results_pybullet.json").read_text())
         kin_path = out / "results_kinematic.json"
         kin_runs = json.loads(kin_path.read_text()) if kin_path.exists() else None
         pb = summarize(pb_runs)
         kin = summarize(kin_runs) if kin_runs else None
-        same = decisions(kin_runs) == decisions(pb_runs) if kin_runs else None
+        n = min(len(pb_runs), len(kin_runs)) if kin_runs else 0
+        same = decisions(kin_runs[:n]) == decisions(pb_runs[:n]) if kin_runs else None
         (out / "summary.json").write_text(json.dumps({"pybullet": pb, "kinematic": kin, "same_decisions": same},
                                                      indent=1))
         write_readme(out / "README.md", pb, kin, same,
