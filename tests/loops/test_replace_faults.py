@@ -21,8 +21,10 @@ from eyehand.loops.replace_world import HOME  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
-#: seed 2 with one cracked tile: the survey decides it (checked in the first test)
-SPEC = random_mission(2, tile_size=0.035, n_cracked=1)
+#: seed 29 with one cracked tile, (2, 4): the first the overview proposes, so each test
+#: visits that one only (max_tiles=1); the first test checks it is that tile
+SPEC = random_mission(29, tile_size=0.035, n_cracked=1)
+ONE = {"max_tiles": 1}
 
 
 def _tile(report):
@@ -32,7 +34,7 @@ def _tile(report):
 
 def test_tile_that_will_not_come_out_is_pulled_twice_then_left():
     stuck = replace(SPEC, stuck=SPEC.cracked)
-    report = run_mission(stuck, backend="kinematic")
+    report = run_mission(stuck, backend="kinematic", **ONE)
     t = _tile(report)
     assert tuple(t.wall_cell) == tuple(SPEC.cracked[0])
     assert report.stop_reason is None
@@ -44,7 +46,7 @@ def test_tile_that_will_not_come_out_is_pulled_twice_then_left():
 
 
 def test_tile_lost_from_view_while_servoing_is_a_safe_stop_with_the_reason():
-    report = run_mission(SPEC, backend="kinematic", inject=("lost",))
+    report = run_mission(SPEC, backend="kinematic", inject=("lost",), **ONE)
     t = _tile(report)
     assert t.outcome.startswith("safe stop: tile lost from the wrist camera's view")
     assert t.steps[-1].ok is False and "lost" in t.steps[-1].note
@@ -60,7 +62,7 @@ def test_ctrl_c_sends_the_arm_to_its_safe_pose_and_the_report_is_written(tmp_pat
     def interrupt(message):
         raise KeyboardInterrupt
 
-    report = run_mission(SPEC, backend="kinematic", progress=interrupt)
+    report = run_mission(SPEC, backend="kinematic", progress=interrupt, **ONE)
     assert report.stop_reason.startswith("interrupted (Ctrl-C)")
     np.testing.assert_allclose(report.final_joints, HOME, atol=1e-9)
     paths = write_reports(report, tmp_path)
@@ -69,7 +71,7 @@ def test_ctrl_c_sends_the_arm_to_its_safe_pose_and_the_report_is_written(tmp_pat
 
 
 def test_badly_seated_new_tile_is_reseated_once():
-    report = run_mission(SPEC, backend="kinematic", inject=("bad_seat",))
+    report = run_mission(SPEC, backend="kinematic", inject=("bad_seat",), **ONE)
     t = _tile(report)
     assert t.reseated
     assert any(s.name == "pull to re-seat" for s in t.steps)
@@ -78,7 +80,7 @@ def test_badly_seated_new_tile_is_reseated_once():
 
 
 def test_tile_slipping_from_the_jaws_is_detected_and_regripped_then_reported():
-    report = run_mission(SPEC, backend="pybullet", inject=("slip",))
+    report = run_mission(SPEC, backend="pybullet", inject=("slip",), **ONE)
     t = _tile(report)
     assert t.outcome.startswith("left in place")
     assert t.pull_attempts == 2 or any("closed on nothing" in n for n in t.notes)

@@ -79,10 +79,11 @@ def test_one_replacement_streams_calibrated_pulses(tools):
         board = FirmataBackend(uno.pty, CAL, tx_log=tx.extend, timeout=5.0)
         board.connect()
         mirror = Recording(board)
-        spec = random_mission(2, tile_size=0.035, n_cracked=1)
-        report = run_mission(spec, backend="kinematic", mirror=mirror)
+        # seed 29's one cracked tile is the first the overview proposes: visit that one
+        spec = random_mission(29, tile_size=0.035, n_cracked=1)
+        report = run_mission(spec, backend="kinematic", mirror=mirror, max_tiles=1)
         assert report.stop_reason is None
-        assert report.tiles and report.tiles[0].new_body is not None  # a tile was replaced
+        assert report.tiles[0].new_body is not None  # a tile was replaced
         assert len(mirror.sent) > 100
         # every EXTENDED_ANALOG (F0 6F pin lo hi F7) the host wrote for a joint is the
         # calibrated pulse of a streamed target, in order

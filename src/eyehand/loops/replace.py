@@ -84,13 +84,14 @@ def _remove(world, steps, tile, body_of, report):
 
 
 def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism = Realism(), mirror=None,
-                on_frame=None, progress=None, inject: tuple = ()) -> MissionReport:
+                on_frame=None, progress=None, inject: tuple = (), max_tiles: int | None = None) -> MissionReport:
     """Run the whole mission on one wall; see the module docstring. ``inject`` names faults
     to provoke: ``"slip"`` (the jaws grip with next to no force), ``"lost"`` (the wrist
     camera goes dark while servoing), ``"bad_seat"`` (the first new tile is knocked 2.5 mm
     out of place before the check). A tile whose bond holds is tried once more at a higher
     force limit, then left; a stop before a grasp goes home and on to the next tile; a new
-    tile the check finds off its lattice is re-seated once."""
+    tile the check finds off its lattice is re-seated once. ``max_tiles`` bounds how many of
+    the survey's proposals (in its order) are visited."""
     wall_clock = time.perf_counter()
     world = ReplaceWorld(spec, backend=backend, realism=realism, mirror=mirror, seed=spec.seed, on_frame=on_frame)
     report = MissionReport(spec=spec, backend=backend, realism=realism)
@@ -99,7 +100,7 @@ def run_mission(spec: MissionSpec, backend: str = "pybullet", realism: Realism =
     if "lost" in inject:
         world.blind_after = 3  # fault injection: the wrist camera goes dark after 3 photos
     try:
-        _mission(world, report, progress or (lambda msg: None), inject)
+        _mission(world, report, progress or (lambda msg: None), inject, max_tiles)
     except KeyboardInterrupt:
         report.stop_reason = "interrupted (Ctrl-C): arm sent to its safe pose"
         try:
@@ -128,15 +129,16 @@ def _photo_survey(world, attempts: int = 3):
     return result
 
 
-def _mission(world, report, progress, inject):
+def _mission(world, report, progress, inject, max_tiles=None):
     w = world.spec.wall
     steps = _Steps(world)
     before = _photo_survey(world)
     report.before = before
     if not before.ok:
         raise mo.MissionStop(f"survey: {before.inspection.error}")
-    for k, tile in enumerate(before.to_replace):
-        progress(f"tile {k + 1}/{len(before.to_replace)}: lattice ({tile.row}, {tile.col})")
+    proposals = before.to_replace[:max_tiles]
+    for k, tile in enumerate(proposals):
+        progress(f"tile {k + 1}/{len(proposals)}: lattice ({tile.row}, {tile.col})")
         t0 = world.t
         tr = TileReport(row=tile.row, col=tile.col, reasons=tile.reasons,
                         wall_cell=_truth_cell(world, tile.world_T_tile[:3, 3]))

@@ -191,10 +191,10 @@ class MissionScene:
 
     # -- building ------------------------------------------------------------------------
     def _floor(self):
-        self.floor = _static_box(self.client, (1.0, 1.0, 0.01), (0.3, 0.0, -0.01), [0.55, 0.55, 0.5, 1])
+        self.floor = _static_box(self.client, (1.0, 1.0, 0.01), (0.3, 0.0, -0.01), [0.34, 0.33, 0.31, 1])
         # the room's wall behind the tiled panel, so no photo looks into the void
         x = self.spec.wall.face_x + 0.05
-        _static_box(self.client, (0.01, 1.0, 0.5), (x + 0.01, 0.0, 0.5), [0.78, 0.76, 0.72, 1], collide=False)
+        _static_box(self.client, (0.01, 1.0, 0.5), (x + 0.01, 0.0, 0.5), [0.36, 0.37, 0.40, 1], collide=False)
 
     def _bed(self, centre):
         w = self.spec.wall

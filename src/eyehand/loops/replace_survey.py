@@ -225,6 +225,8 @@ def tile_edges(image: np.ndarray, tiles) -> dict:
     out = {}
     for t in tiles:
         uv = quad_in_window(image, t.corners)
+        if uv is None:  # a tile set well off its cell: look wider
+            uv = quad_in_window(image, t.corners, grow=0.3, tol=0.4)
         if uv is not None:
             out[(t.row, t.col)] = uv
     return out
