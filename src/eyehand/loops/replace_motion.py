@@ -67,6 +67,10 @@ def joints_for(world, world_T_tool: np.ndarray, q_ref) -> tuple[np.ndarray, floa
     p_, pitch, roll = ik_analytic.task_from_pose(base_T_tool)
     sol = ik_analytic.solve(p_, pitch, roll)
     if not sol.ok:
+        # at the edge of the level-tool band a measured tilt of a few degrees can be out of
+        # reach: the point matters, the tilt is a refinement — hold the tool level there
+        sol = ik_analytic.solve(p_, 0.0, roll)
+    if not sol.ok:
         raise MissionStop(f"pose out of reach: {sol.reason}")
     return sol.closest_to(q_ref), rail
 
