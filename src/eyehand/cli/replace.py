@@ -11,8 +11,21 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 
 BACKENDS = ("pybullet", "kinematic", "firmata", "feetech")
+FAULTS = ("stuck", "slip", "lost", "bad_seat")
+SAMPLE_SEED = 29  # its one cracked tile is the first the overview proposes
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
 
 
 def _tile_mm(text: str) -> float:
@@ -35,9 +48,16 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "replace", help="the tile-replacement mission (survey, remove, set, verify)",
         description=__doc__.split("\n\n")[1], allow_abbrev=False)
-    parser.add_argument("--seed", type=int, default=0, help="wall seed (default 0)")
+    parser.add_argument("--seed", type=int, default=None, help="wall seed (default 0; 29 with --sample)")
     parser.add_argument("--sample", action="store_true",
-                        help="one cracked tile on a 3x5 wall of 35 mm tiles (the quickest run)")
+                        help="a 3x5 wall of 35 mm tiles with one cracked tile, visiting only the survey's first "
+                             "proposal: under a minute")
+    parser.add_argument("--max-tiles", type=_positive_int, default=None, metavar="N",
+                        help="visit at most N of the survey's proposals, in its order")
+    parser.add_argument("--fault", choices=FAULTS, default=None,
+                        help="inject a fault: stuck (the first cracked tile's bond never breaks), slip (the jaws "
+                             "grip with next to no force), lost (the wrist camera goes dark), bad_seat (the first "
+                             "new tile is knocked 2.5 mm off)")
     parser.add_argument("--tile-size", type=_tile_mm, default=None, metavar="MM",
                         help="tile side in mm, 20..40 (default: drawn from 25/30/35 by the seed)")
     parser.add_argument("--cracked", type=_cracked, default=None, metavar="N",
@@ -64,10 +84,18 @@ def _run(args) -> int:
         print(f"eyehand replace: --port is required with --backend {args.backend}", file=sys.stderr)
         return 2
     size = None if args.tile_size is None else args.tile_size / 1e3
+    max_tiles = args.max_tiles
     if args.sample:
-        spec = random_mission(args.seed, tile_size=size or 0.035, n_cracked=1)
+        seed = SAMPLE_SEED if args.seed is None else args.seed
+        spec = random_mission(seed, tile_size=size or 0.035, n_cracked=1)
+        max_tiles = max_tiles or 1
     else:
-        spec = random_mission(args.seed, tile_size=size, n_cracked=args.cracked)
+        spec = random_mission(args.seed or 0, tile_size=size, n_cracked=args.cracked)
+    inject = ()
+    if args.fault == "stuck":
+        spec = replace(spec, stuck=spec.cracked[:1])
+    elif args.fault:
+        inject = (args.fault,)
     mirror = None
     backend = args.backend
     if backend in ("firmata", "feetech"):
@@ -91,13 +119,15 @@ def _run(args) -> int:
             frames.append(world.frame(240))
 
     report = run_mission(spec, backend=backend, realism=Realism.off() if args.no_realism else Realism(),
-                         mirror=mirror, on_frame=on_frame, progress=lambda m: print(m, file=sys.stderr))
+                         mirror=mirror, on_frame=on_frame, progress=lambda m: print(m, file=sys.stderr),
+                         inject=inject, max_tiles=max_tiles)
     if mirror is not None:
         mirror.close()
     paths = write_reports(report, args.out, frames)
     data = report.to_dict()
     print(json.dumps({"stop_reason": data["stop_reason"], "score": data["score_against_truth"],
                       "sim_time_s": data["sim_time_s"], "wall_clock_s": data["wall_clock_s"],
-                      "tiles": [{k: t[k] for k in ("lattice", "outcome", "peak_pull_n", "seat_image", "seat_truth")}
+                      "tiles": [{k: t[k] for k in ("lattice", "wall_cell", "outcome", "peak_pull_n", "seat_image",
+                                                   "seat_truth")}
                                 for t in data["tiles"]], "files": paths}, indent=1))
     return 0 if data["stop_reason"] is None else 1
