@@ -31,6 +31,10 @@ SEAT_LIMIT = 0.001  # m: a new tile further than this off its neighbours' lattic
 ROTATION_LIMIT = np.radians(1.0)
 
 
+class _SkipTile(Exception):
+    """A safe stop for one tile before anything is gripped: the mission can go on."""
+
+
 class _Steps:
     def __init__(self, world):
         self.world, self.logs = world, []
@@ -54,7 +58,10 @@ def _remove(world, steps, tile, body_of, report):
     A pull that reaches its force limit (the bond held) is retried once at
     ``RETRY_FACTOR`` times the limit; a tile that slips from the jaws (they close on
     nothing) is gripped again once at the same limit. Then the tile is left in place."""
-    estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile)
+    try:
+        estimate, it = steps("pbvs approach", mo.pbvs_to_tile, world, tile.world_T_tile)
+    except mo.MissionStop as exc:
+        raise _SkipTile(str(exc)) from None  # nothing is held yet
     report.pbvs_iterations = it
     look = steps("close-up", look_closer, world, estimate)
     report.closeup = look
@@ -148,9 +155,8 @@ def _mission(world, report, progress, inject, max_tiles=None):
         tr.hole_position = hole[:3, 3]
         try:
             removed = _remove(world, steps, tile, held_body, tr)
-        except mo.MissionStop as exc:
-            # nothing is held yet (a stop after the grasp would be in carry or set): safe to
-            # go home and on with the next tile
+        except _SkipTile as exc:
+            # a stop before anything is gripped: safe to go home and on with the next tile
             tr.outcome = f"safe stop: {exc}"
             mo.go_home(world)
             tr.sim_time_s = world.t - t0

@@ -219,7 +219,7 @@ def carry_to_bin(world) -> None:
     """Back off, swing over the bin with the tool pointing down, let go."""
     cx, cy, _, wall_h = world.scene.bin
     up = world.tool_pose(world.q_cmd, world.rail_cmd)
-    up[0, 3] -= 0.03
+    up[0, 3] -= 0.012  # (the pull already backed 3 cm out; the level-tool band ends at 0.33 m)
     move_to_pose(world, up, 0.5, straight=True)
     drop = ik_analytic.pose_from_task([cx, 0.0, wall_h + 0.035], np.pi / 2, 0.0)
     drop[1, 3] = cy

@@ -23,6 +23,7 @@ from eyehand.servo.se3 import inv_pose
 PRE_SET = 0.008  # the new tile is aligned this far out of its seat (m)
 SAFE_OUT = 0.03  # and travels this far out of the wall (m)
 ALIGN_TOL = 0.0002  # in-plane alignment threshold (m)
+MAX_CORRECTION = (0.006, np.radians(6.0))  # a larger correction is a bad measurement (m, rad)
 #: how far past the measured flush the press may go (m): the neighbour's face measures the
 #: flush well; the survey's lattice (1-2 mm in depth) less so, and the bed's contact stops it
 OVERTRAVEL = {"relative": 0.0, "survey": 0.0025}
@@ -107,8 +108,15 @@ def align_in_hole(world, hole, step, held_tool_T_tile, max_iter: int = 8):
         goal = world_T_desired @ held_T_tool
         # keep the depth where it is: only the in-plane error is corrected here
         goal[:3, 3] -= world_T_desired[:3, 2] * (world_T_desired[:3, 2] @ (goal[:3, 3] - tool_goal[:3, 3]))
+        step_T = inv_pose(tool_goal) @ goal
+        if np.linalg.norm(step_T[:3, 3]) > MAX_CORRECTION[0] or mo.rotation_about(step_T[:3, :3]) > MAX_CORRECTION[1]:
+            # an implausible measurement (a flipped PnP pose): keep the pose reached
+            return err, k, travel, mode
         tool_goal = goal
-        mo.move_to_pose(world, tool_goal, 0.3, straight=True)
+        try:
+            mo.move_to_pose(world, tool_goal, 0.3, straight=True)
+        except mo.MissionStop:
+            return err, k, travel, mode  # that correction is out of reach: keep the pose reached
     return err, max_iter, travel, mode
 
 
