@@ -208,7 +208,7 @@ def _reseat(world, steps, after, tr, report):
         estimate, _ = steps("pbvs to new tile", mo.pbvs_to_tile, world, found.world_T_tile)
         if not steps("grasp new", mo.grasp, world, estimate):
             raise mo.MissionStop("could not grip the badly seated tile")
-        got = steps("pull to re-seat", mo.pull, world, tr.new_body, estimate, FORCE_LIMIT)
+        got = steps("pull to re-seat", mo.pull, world, tr.new_body, estimate, FORCE_LIMIT * RETRY_FACTOR)
         if not got.came_out:
             raise mo.MissionStop(f"the badly seated tile would not come out: {got.reason}")
         held_tool_T_tile = inv_pose(mo.tile_T_tool(world, 0.0))

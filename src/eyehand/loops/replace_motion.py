@@ -230,9 +230,10 @@ def carry_to_bin(world) -> None:
 
 
 def release_and_back_off(world, distance: float = 0.04) -> None:
-    """Open just clear of the tile (wide open, the jaw would hook the tile below), back off."""
-    world.grip(False, jaw_ready(world) + 0.02)
-    world.wait(0.4)
+    """Open just clear of the tile (2 mm at the tool point: wide open, the jaw would hook
+    the tile below), back off."""
+    world.grip(False, jaw_ready(world) + 0.03)
+    world.wait(0.6)
     out = world.tool_pose(world.q_cmd, world.rail_cmd)
     out[0, 3] -= distance
     move_to_pose(world, out, 0.6, straight=True)

@@ -31,7 +31,7 @@ GAP = 0.008
 #: Force along the wall normal (N) at which a pressed new tile's adhesive grips.
 SET_FORCE = 1.0
 #: Tension (N) that the fresh adhesive of a newly set tile holds.
-FRESH_STRENGTH = 6.0
+FRESH_STRENGTH = 12.0
 GROUT_BGR = (70, 72, 78)
 
 
