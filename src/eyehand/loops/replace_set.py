@@ -23,7 +23,8 @@ from eyehand.servo.se3 import inv_pose
 PRE_SET = 0.008  # the new tile is aligned this far out of its seat (m)
 SAFE_OUT = 0.03  # and travels this far out of the wall (m)
 ALIGN_TOL = 0.0002  # in-plane alignment threshold (m)
-MAX_CORRECTION = (0.006, np.radians(6.0))  # a larger correction is a bad measurement (m, rad)
+MAX_CORRECTION = (0.008, np.radians(15.0))  # a larger correction is a bad measurement (m, rad): a
+#: tile held 10° askew in the jaws is real (the magazine's grip) and must be corrected
 #: how far past the measured flush the press may go (m): the neighbour's face measures the
 #: flush well; the survey's lattice (1-2 mm in depth) less so, and the bed's contact stops it
 OVERTRAVEL = {"relative": 0.0, "survey": 0.0025}
