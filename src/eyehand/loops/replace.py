@@ -179,11 +179,11 @@ def _mission(world, report, progress, inject, max_tiles=None):
         tr.sim_time_s = world.t - t0
     after = _photo_survey(world)
     report.after = after
-    edges = tile_edges(after.image, after.tiles)
+    edges = tile_edges(after.image, _check_cells(after, before))
     for tr in report.tiles:
         if tr.new_body is None:
             continue
-        _verify(world, after, edges, tr)
+        _verify(world, after, edges, tr, before)
     # off its lattice (a displaced tile also shows grout in its inspected cell, which the
     # crack detector may flag): re-seat once
     again = [tr for tr in report.tiles if tr.new_body is not None and tr.seat_image is not None
@@ -191,21 +191,23 @@ def _mission(world, report, progress, inject, max_tiles=None):
     for tr in again:
         progress(f"re-seating lattice ({tr.row}, {tr.col}): {tr.outcome}")
         steps.logs = tr.steps
-        _reseat(world, steps, after, tr, report)
+        _reseat(world, steps, tr)
     if again:
         after = _photo_survey(world)
         report.after = after
-        edges = tile_edges(after.image, after.tiles)
+        edges = tile_edges(after.image, _check_cells(after, before))
         for tr in again:
-            _verify(world, after, edges, tr)
+            _verify(world, after, edges, tr, before)
 
 
-def _reseat(world, steps, after, tr, report):
+def _reseat(world, steps, tr):
     """Pull a badly seated new tile (its fresh adhesive gives) and set it again, once."""
     tr.reseated = True
-    found = after.tile_at(tr.hole_position, world.spec.wall.pitch / 2)
+    # where the check photo saw it: the hole moved by the seat error it measured
+    guess = tr.hole.copy()
+    guess[:3, 3] += tr.hole[:3, :2] @ np.asarray(tr.seat_image.offset)
     try:
-        estimate, _ = steps("pbvs to new tile", mo.pbvs_to_tile, world, found.world_T_tile)
+        estimate, _ = steps("pbvs to new tile", mo.pbvs_to_tile, world, guess)
         if not steps("grasp new", mo.grasp, world, estimate):
             raise mo.MissionStop("could not grip the badly seated tile")
         got = steps("pull to re-seat", mo.pull, world, tr.new_body, estimate, FORCE_LIMIT * RETRY_FACTOR)
@@ -221,20 +223,28 @@ def _reseat(world, steps, after, tr, report):
     mo.go_home(world)
 
 
-def _verify(world, after, edges, tr):
+def _check_cells(after, before):
+    """The lattice the check reads: the check photo's own, or, when its grid is not found,
+    the survey's (the camera is fixed, so the cells are where they were; each tile's own
+    edges are still found in the check photo)."""
+    return after.tiles if after.ok and after.tiles else before.tiles
+
+
+def _verify(world, after, edges, tr, before):
     w = world.spec.wall
-    found = after.tile_at(tr.hole_position, w.pitch / 2) if after.ok and after.tiles else None
+    found = _Cells(_check_cells(after, before)).tile_at(tr.hole_position, w.pitch / 2)
     if found is None:
         tr.verified = False
-        tr.outcome = ("new tile not found in the lattice" if after.ok
-                      else f"check photo not inspected: {after.inspection.error}")
+        tr.outcome = "new tile not found in the lattice"
     else:
         cell = (found.row, found.col)
         own = edges.get(cell)
         seat = None if own is None else seat_in_lattice(edges, own, cell, w.tile_size, w.pitch, exclude=cell)
         tr.seat_image = seat
-        # the overview's crack flag, confirmed by the close-up after the set (as in the survey)
-        tr.crack_free = found.decision == "ok" or (tr.closeup_after is not None and tr.closeup_after.decision == "ok")
+        # the overview's crack flag, confirmed by the close-up after the set (as in the survey);
+        # without the check photo's grid, the close-up's alone
+        overview_ok = after.ok and found.decision == "ok"
+        tr.crack_free = overview_ok or (tr.closeup_after is not None and tr.closeup_after.decision == "ok")
         tr.verified = bool(tr.crack_free and seat is not None and seat.error <= SEAT_LIMIT
                            and abs(seat.rotation) <= ROTATION_LIMIT)
         if tr.verified:
@@ -247,6 +257,19 @@ def _verify(world, after, edges, tr):
             tr.outcome = (f"replaced; seated {seat.error * 1e3:.2f} mm, {np.degrees(seat.rotation):.2f} deg "
                           "off the lattice")
     tr.seat_truth = truth_seat(world.scene, tr.new_body, tr.wall_cell)
+
+
+class _Cells:
+    """``tile_at`` over a list of located tiles (the survey's or the check's)."""
+
+    def __init__(self, tiles):
+        self.tiles = tiles
+
+    def tile_at(self, point, within):
+        best = min(self.tiles, key=lambda t: np.linalg.norm(t.world_T_tile[:3, 3] - point), default=None)
+        if best is None or np.linalg.norm(best.world_T_tile[:3, 3] - point) > within:
+            return None
+        return best
 
 
 def _truth_cell(world, point):
