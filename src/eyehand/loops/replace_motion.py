@@ -22,7 +22,7 @@ from eyehand.servo.laws import pbvs_velocity
 from eyehand.servo.pose import tile_pose_from_corners
 from eyehand.servo.se3 import exp_twist, inv_pose, theta_u_from_matrix, twist_transform
 
-CLEARANCE = 0.0005  # fixed jaw above the tile's top edge (m)
+CLEARANCE = 0.001  # fixed jaw above the tile's top edge (m): more than the servo's 0.3 mm tolerance
 BACK_OFF = 0.04  # pre-grasp distance from the grasp pose along the wall normal (m)
 GRIP_CLOSED = arm_model.GRIPPER_LIMITS[0] + 0.02  # at or below: the jaws hold nothing
 
@@ -107,7 +107,7 @@ def predicted_corners(camera, world_T_cam, world_T_tile, side):
     return camera.project(pc)
 
 
-def pbvs_to_tile(world, world_T_tile_guess, gain: float = 5.0, dt: float = 0.1, tol=(5e-4, np.radians(0.5)),
+def pbvs_to_tile(world, world_T_tile_guess, gain: float = 5.0, dt: float = 0.1, tol=(3e-4, np.radians(0.5)),
                  max_iter: int = 25) -> tuple[np.ndarray, int]:
     """Position-based visual servoing of the wrist camera to a tile's pre-grasp view.
 

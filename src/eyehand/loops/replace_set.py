@@ -23,8 +23,8 @@ from eyehand.servo.se3 import inv_pose
 PRE_SET = 0.008  # the new tile is aligned this far out of its seat (m)
 SAFE_OUT = 0.03  # and travels this far out of the wall (m)
 ALIGN_TOL = 0.0002  # in-plane alignment threshold (m)
-MAX_CORRECTION = (0.008, np.radians(15.0))  # a larger correction is a bad measurement (m, rad): a
-#: tile held 10° askew in the jaws is real (the magazine's grip) and must be corrected
+MAX_CORRECTION = (0.008, np.radians(25.0))  # a larger correction is a bad measurement (m, rad): a
+#: tile held 10-20° askew in the jaws is real (the magazine's grip) and must be corrected
 #: how far past the measured flush the press may go (m): the neighbour's face measures the
 #: flush well; the survey's lattice (1-2 mm in depth) less so, and the bed's contact stops it
 OVERTRAVEL = {"relative": 0.0, "survey": 0.0025}
@@ -84,7 +84,7 @@ def align_in_hole(world, hole, step, held_tool_T_tile, max_iter: int = 8):
         # the grasp may hold the tile a few mm off the design: a wider search for it
         uv_held = quad_in_window(image, mo.predicted_corners(world.wrist_fine, world_T_cam,
                                                              world.tool_pose(q, rail) @ held_tool_T_tile, side),
-                                 grow=0.3, tol=0.35)
+                                 grow=0.45, tol=0.5)
         uv_nb = None
         if mode == "relative":
             uv_nb = quad_in_window(image, mo.predicted_corners(world.wrist_fine, world_T_cam, hole @ hole_T_nb, side),
