@@ -73,7 +73,7 @@ def random_mission(seed: int, tile_size: float | None = None, n_cracked: int | N
     cracked = tuple(sorted(tuple(map(int, keys[i])) for i in rng.choice(len(keys), n, replace=False)))
     # In front of the base the arm holds its tool level only for tool x in 0.33..0.40 m at
     # heights 0.08..0.18 m: the grasp (x = face − 14 mm) and the 5 cm back-off fit there.
-    wall = TileWallSpec(rows=rows, cols=cols, tile_size=size, gap=GAP, center_y=0.0, face_x=0.40, bottom_z=0.065)
+    wall = TileWallSpec(rows=rows, cols=cols, tile_size=size, gap=GAP, center_y=0.0, face_x=0.398, bottom_z=0.065)
     light = (float(rng.uniform(-1.5, -0.5)), float(rng.uniform(-0.6, 0.6)), float(rng.uniform(0.6, 1.4)))
     return MissionSpec(seed=seed, wall=wall, cracked=cracked, light=light,
                        ambient=float(rng.uniform(0.5, 0.75)))

@@ -136,7 +136,18 @@ def press(world, hole, travel: float, extra: float = 0.0) -> float | None:
     world.tare_force()
     goal = world.tool_pose(world.q_cmd, world.rail_cmd)
     goal[:3, 3] += into * (travel + (extra if world.physics else 0.0))
-    mo.move_to_pose(world, goal, 0.8, straight=True, watch=watch)
+    try:
+        mo.move_to_pose(world, goal, 0.8, straight=True, watch=watch)
+    except mo.MissionStop:
+        # the line leaves the arm's reach before its end: press as far as the arm goes
+        for frac in (0.75, 0.5, 0.25):
+            part = world.tool_pose(world.q_cmd, world.rail_cmd)
+            part[:3, 3] += into * frac * float(into @ (goal[:3, 3] - part[:3, 3]))
+            try:
+                mo.move_to_pose(world, part, 0.4, straight=True, watch=watch)
+                break
+            except mo.MissionStop:
+                continue
     world.wait(0.1)
     return state["peak"] if world.physics else None
 
