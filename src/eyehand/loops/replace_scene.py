@@ -29,7 +29,7 @@ from eyehand.robot.backends.pybullet_scene import TileWallSpec
 TEXTURE_PX = 160
 GAP = 0.008
 #: Force along the wall normal (N) at which a pressed new tile's adhesive grips.
-SET_FORCE = 1.0
+SET_FORCE = 0.5
 #: Tension (N) that the fresh adhesive of a newly set tile holds.
 FRESH_STRENGTH = 12.0
 GROUT_BGR = (70, 72, 78)

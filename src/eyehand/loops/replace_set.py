@@ -127,8 +127,14 @@ def press(world, hole, travel: float, extra: float = 0.0) -> float | None:
     returns the peak force (None on the kinematic arm, which has no contact)."""
     into = hole[:3, 2]
     state = {"peak": 0.0}
+    start = world.tool_pose(world.q_cmd, world.rail_cmd)[:3, 3]
+    # the bed is no nearer than the measured travel less 3 mm: a force before that is the
+    # arm's own start-up, not contact
+    quiet = max(0.0, travel - 0.003)
 
     def watch():
+        if float(into @ (world.tool_pose(world.q_cmd, world.rail_cmd)[:3, 3] - start)) < quiet:
+            return False
         f = world.wrist_force(into)
         state["peak"] = max(state["peak"], f)
         return f > SET_FORCE
@@ -148,6 +154,12 @@ def press(world, hole, travel: float, extra: float = 0.0) -> float | None:
                 break
             except mo.MissionStop:
                 continue
+    world.wait(0.1)
+    # ease off: the adhesive sets with the tile resting on its bed, not crushed into it
+    # (a bond made under the press would carry the bed's push-back as tension)
+    back = world.tool_pose(world.q_cmd, world.rail_cmd)
+    back[:3, 3] -= into * 0.0005
+    mo.move_to_pose(world, back, 0.15, straight=True)
     world.wait(0.1)
     return state["peak"] if world.physics else None
 
