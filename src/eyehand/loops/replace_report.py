@@ -153,8 +153,8 @@ def annotate(survey) -> np.ndarray:
 
 
 def _img_tag(image) -> str:
-    ok, buf = cv2.imencode(".png", image)
-    return f'<img src="data:image/png;base64,{base64.b64encode(buf.tobytes()).decode()}" width="480">'
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 85])
+    return f'<img src="data:image/jpeg;base64,{base64.b64encode(buf.tobytes()).decode()}" width="640">'
 
 
 def write_reports(report: MissionReport, out_dir, frames=None) -> dict:
