@@ -122,13 +122,19 @@ def write_readme(path: Path, pb: dict, kin: dict | None, same: bool | None, cmd:
     if kin is not None:
         lines += ["## The same walls on `--backend kinematic`", "",
                   f"Same decisions as PyBullet on the walls both ran: **{'yes' if same else 'no'}** "
-                  "(the survey photo is the same scene; "
-                  "the kinematic arm has no contact, so a bond gives at the first pull and the set has no press force).",
+                  "(the overview proposals and the close-up verdicts per wall; the photos are of the same scene; the "
+                  "kinematic arm has no contact: a gripped tile rides with the jaws, its bond gives when the arm "
+                  "moves on unless it is stronger than the pull limit, and the set has no press force).",
                   "", f"CPU time {kin['cpu_s'] / 60:.1f} min for {kin['sim_time_s']:.0f} s simulated "
                   f"({kin['sim_time_s'] / kin['cpu_s']:.2f}x real time; wall clock {kin['wall_clock_s'] / 60:.1f} min); "
                   "replaced and verified "
-                  f"{kin['replaced_verified_pct']:.0f} %; seat error by truth median "
-                  f"{kin['seat_error_mm']['median']:.2f} mm, max {kin['seat_error_mm']['max']:.2f} mm.", ""]
+                  f"{kin['replaced_verified_pct']:.0f} % ({kin['cracked_replaced_verified']}/{kin['cracked']}); "
+                  f"overview proposed {kin['proposed_cracked']}/{kin['cracked']} cracked (of {kin['proposed_by_overview']}), "
+                  f"close-up confirmed {kin['cracked_decided']}; sound tiles removed {kin['sound_removed']}; "
+                  f"seat error by truth median {kin['seat_error_mm']['median']:.2f} mm, max "
+                  f"{kin['seat_error_mm']['max']:.2f} mm, rotation median {kin['seat_rotation_deg']['median']:.2f} deg; "
+                  f"image minus truth median {kin['image_minus_truth_mm']['median']:.2f} mm; simulated time per tile "
+                  f"median {kin['sim_time_per_tile_s']['median']:.1f} s.", ""]
     lines += [f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}."]
     path.write_text("\n".join(lines) + "\n")
 
