@@ -1,0 +1,264 @@
+"""Survey: photograph the wall, inspect the photo, and say where each tile to replace is.
+
+Only the photo and the camera's calibration (intrinsics, ``world_T_overview``) enter here:
+``inspect_image`` decides, and every tile's pose comes from ``solvePnP`` on its inspected
+corners. The lattice measure :func:`seat_in_lattice` places one tile against the lattice
+of its neighbours in the same photo (a homography fitted to their corners), which is how
+the set step aims and the verify step measures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from eyehand.inspect.pipeline import InspectConfig, inspect_image
+from eyehand.servo.pose import square_corners, tile_pose_from_corners
+from eyehand.vision.corners import order_corners, refine_quad_corners
+
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SurveyTile:
+    """One inspected tile. ``row, col`` index the photo's lattice (row 0 at the top);
+    ``world_T_tile`` is its face's pose from solvePnP (tile frame: x right, y down, z into
+    the wall, as seen from the camera)."""
+
+    row: int
+    col: int
+    corners: np.ndarray
+    decision: str
+    reasons: tuple
+    crack_mm: float
+    world_T_tile: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"row": self.row, "col": self.col, "decision": self.decision, "reasons": list(self.reasons),
+                "crack_length_mm": round(self.crack_mm, 2),
+                "corners_px": np.round(self.corners, 2).tolist(),
+                "position_m": np.round(self.world_T_tile[:3, 3], 5).tolist()}
+
+
+@dataclass(frozen=True)
+class Survey:
+    """What one photo says: the inspection and the located whole tiles."""
+
+    image: np.ndarray
+    inspection: object  # ImageResult
+    tiles: tuple
+
+    @property
+    def ok(self) -> bool:
+        return self.inspection.status == "ok"
+
+    @property
+    def to_replace(self) -> list:
+        return [t for t in self.tiles if t.decision == "replace"]
+
+    def tile_at(self, world_point, within: float) -> SurveyTile | None:
+        """The located tile nearest ``world_point`` if closer than ``within`` (m)."""
+        best = min(self.tiles, key=lambda t: np.linalg.norm(t.world_T_tile[:3, 3] - world_point), default=None)
+        if best is None or np.linalg.norm(best.world_T_tile[:3, 3] - world_point) > within:
+            return None
+        return best
+
+    def to_dict(self) -> dict:
+        r = self.inspection
+        return {"schema_version": SCHEMA_VERSION, "status": r.status, "error": r.error,
+                "tiles_found": len(self.tiles), "to_replace": [[t.row, t.col] for t in self.to_replace],
+                "tiles": [t.to_dict() for t in self.tiles]}
+
+
+def inspect_config(tile_size: float) -> InspectConfig:
+    return InspectConfig(layout="wall", tile_size_mm=(tile_size * 1e3, tile_size * 1e3))
+
+
+def survey(image: np.ndarray, camera, world_T_cam: np.ndarray, tile_size: float) -> Survey:
+    """Inspect ``image`` (BGR) and locate every whole tile in the world."""
+    result = inspect_image(image, inspect_config(tile_size))
+    tiles = []
+    for t in result.tiles:
+        if t.partial:
+            continue
+        c_T_o = tile_pose_from_corners(camera, t.corners, tile_size, refine=1)
+        tiles.append(SurveyTile(t.row, t.col, np.asarray(t.corners, float), t.decision, tuple(t.reasons),
+                                float(t.crack.length_mm), world_T_cam @ c_T_o))
+    return Survey(image, result, tuple(tiles))
+
+
+@dataclass(frozen=True)
+class LatticeSeat:
+    """A tile's seat against its neighbours' lattice, in the wall plane: offset of its centre
+    from its lattice cell's centre (m, x right, y down) and its in-plane rotation (rad)."""
+
+    offset: tuple
+    rotation: float
+    neighbours: int
+
+    @property
+    def error(self) -> float:
+        return float(np.hypot(*self.offset))
+
+    def to_dict(self) -> dict:
+        return {"offset_mm": [round(v * 1e3, 3) for v in self.offset], "error_mm": round(self.error * 1e3, 3),
+                "rotation_deg": round(float(np.degrees(self.rotation)), 3), "neighbours": self.neighbours}
+
+
+def seat_in_lattice(edges: dict, target_corners: np.ndarray, cell: tuple, tile_size: float,
+                    pitch: float, exclude: tuple | None = None) -> LatticeSeat | None:
+    """Measure the quad ``target_corners`` (image px, TL TR BR BL) against lattice cell
+    ``cell`` = (row, col) of the neighbours' ``edges`` ({(row, col): (4, 2) corners}, same
+    photo, :func:`tile_edges`).
+
+    The wall plane is mapped from the image by the homography that sends the neighbours'
+    corners to their nominal lattice corners (``pitch`` apart, ``tile_size`` wide); the
+    homography is fitted to every neighbour except ``exclude`` (the cell being measured).
+    """
+    src, dst = [], []
+    nominal = square_corners(tile_size)[:, :2]
+    for (row, col), corners in edges.items():
+        if exclude is not None and (row, col) == tuple(exclude):
+            continue
+        src.append(corners)
+        dst.append(nominal + [col * pitch, row * pitch])
+    if len(src) < 2:
+        return None
+    H, _ = cv2.findHomography(np.concatenate(src), np.concatenate(dst), 0)
+    if H is None:
+        return None
+    pts = cv2.perspectiveTransform(np.asarray(target_corners, np.float64)[None], H)[0]
+    centre = pts.mean(axis=0) - [cell[1] * pitch, cell[0] * pitch]
+    # Rotation: least-squares angle that turns the nominal square onto the measured one.
+    d = pts - pts.mean(axis=0)
+    angle = float(np.arctan2(np.sum(nominal[:, 0] * d[:, 1] - nominal[:, 1] * d[:, 0]),
+                             np.sum(nominal[:, 0] * d[:, 0] + nominal[:, 1] * d[:, 1])))
+    return LatticeSeat((float(centre[0]), float(centre[1])), angle, len(src))
+
+
+
+def quad_in_window(image: np.ndarray, predicted: np.ndarray, grow: float = 0.18, exclude=None,
+                   tol: float = 0.25):
+    """A tile's four refined corners near where ``predicted`` (4, 2) puts them, or None.
+
+    The search runs in a window around the prediction (``grow`` of its size on each side)
+    keeping the pixels within a few robust sigmas of the median gray inside the predicted
+    quad (and closer to it than halfway to the grout's median just outside), so the tile
+    is split from its own grout whatever else (a room, the floor) the window catches. The quad must be about the predicted size and
+    centre (within ``tol`` of its size), and further than 5 px from ``exclude``'s centre.
+    """
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+    h, w = gray.shape
+    if not np.all(np.isfinite(predicted)):
+        return None
+    centre = predicted.mean(axis=0)
+    size = float(max(np.ptp(predicted[:, 0]), np.ptp(predicted[:, 1])))
+    if size < 8:
+        return None
+    x0, y0 = np.floor(predicted.min(axis=0) - grow * size).astype(int).clip(0)
+    x1, y1 = np.ceil(predicted.max(axis=0) + grow * size).astype(int)
+    x1, y1 = min(x1, w), min(y1, h)
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return None
+    crop = np.ascontiguousarray(gray[y0:y1, x0:x1])
+    inner = np.zeros(crop.shape, np.uint8)
+    local = (predicted - [x0, y0]).astype(np.float32)
+    cv2.fillConvexPoly(inner, np.round((local - local.mean(0)) * 0.7 + local.mean(0)).astype(np.int32), 1)
+    outer = np.zeros(crop.shape, np.uint8)
+    cv2.fillConvexPoly(outer, np.round((local - local.mean(0)) * 1.12 + local.mean(0)).astype(np.int32), 1)
+    face = cv2.fillConvexPoly(np.zeros_like(inner), np.round(local).astype(np.int32), 1)
+    band = (outer > 0) & (cv2.dilate(face, np.ones((3, 3), np.uint8)) == 0)
+    if not inner.any() or not (band > 0).any():
+        return None
+    face_px = crop[inner > 0].astype(np.float32)
+    tile, grout = float(np.median(face_px)), float(np.median(crop[band > 0]))
+    if abs(tile - grout) < 10:
+        return None
+    # a band around the tile's own gray, as wide as its texture needs (4 robust sigmas):
+    # a room or a floor beside it of a similar but not equal gray is not tile
+    spread = 4 * 1.4826 * float(np.median(np.abs(face_px - tile)))
+    best = None
+    for band_half in (float(np.clip(spread, 8.0, 0.5 * abs(tile - grout))), 0.5 * abs(tile - grout)):
+        best = _best_quad(crop, tile, band_half, size, centre - [x0, y0], np.ptp(predicted[:, 0]), tol,
+                          None if exclude is None else exclude - [x0, y0])
+        if best is not None:
+            break
+    if best is None:
+        return None
+    try:
+        return refine_quad_corners(crop, best) + [x0, y0]
+    except (ValueError, np.linalg.LinAlgError):
+        # a side whose profile is not one clean step (the room's bright strip just past a
+        # narrow margin): keep the contour's corners, good to about a pixel
+        return best + [x0, y0]
+
+
+def _best_quad(crop, tile, band_half, size, centre, width, tol, exclude):
+    """The quad (crop px) of the pixels within ``band_half`` of the tile's gray nearest
+    ``centre``, of about ``width``; None if there is none."""
+    binary = (np.abs(crop.astype(np.float32) - tile) < band_half).astype(np.uint8) * 255
+    binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    contours, _ = cv2.findContours(binary, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+    best = None
+    for cnt in contours:
+        if cv2.contourArea(cnt) < 0.3 * size * size:
+            continue
+        poly = cv2.approxPolyDP(cnt, 0.02 * cv2.arcLength(cnt, True), True)
+        if len(poly) != 4 or not cv2.isContourConvex(poly):
+            continue
+        q = order_corners(poly.reshape(4, 2).astype(float))
+        if exclude is not None and np.linalg.norm(q.mean(axis=0) - exclude.mean(axis=0)) < 5:
+            continue
+        d = float(np.linalg.norm(q.mean(axis=0) - centre))
+        if d < tol * size and 0.7 < np.ptp(q[:, 0]) / width < 1.3 and (best is None or d < best[0]):
+            best = (d, q)
+    return None if best is None else best[1]
+
+
+def tile_edges(image: np.ndarray, tiles) -> dict:
+    """Each located tile's own four edges in ``image`` (refined sub-pixel corners), keyed by
+    (row, col). ``inspect``'s corners are the grid's — lines fitted along whole grout lines
+    — so a tile set off its lattice still gets its cell's corners there; its seat must be
+    read from its own edges. Tiles whose quad is not found are left out."""
+    out = {}
+    for t in tiles:
+        uv = quad_in_window(image, t.corners)
+        if uv is None:  # a tile set well off its cell: look wider
+            uv = quad_in_window(image, t.corners, grow=0.3, tol=0.4)
+        if uv is not None:
+            out[(t.row, t.col)] = uv
+    return out
+
+
+CLOSEUP_PX = 320  # side of the rectified close-up a tile is inspected on
+
+
+@dataclass(frozen=True)
+class Closeup:
+    """The wrist camera's close look at one tile: ``inspect_image`` on the tile rectified
+    from its own edges (layout ``single``)."""
+
+    decision: str
+    crack_mm: float
+    reasons: tuple
+    image: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        return {"decision": self.decision, "crack_length_mm": round(self.crack_mm, 2), "reasons": list(self.reasons)}
+
+
+def closeup(image: np.ndarray, corners: np.ndarray, tile_size: float) -> Closeup:
+    """Rectify the tile at ``corners`` (px, TL TR BR BL) out of ``image`` and inspect it."""
+    n = CLOSEUP_PX
+    # 3 % in from the edges: the face only, not the grout or the jaws beside it
+    m = 0.03 * n
+    dst = np.float32([[-m, -m], [n - 1 + m, -m], [n - 1 + m, n - 1 + m], [-m, n - 1 + m]])
+    H = cv2.getPerspectiveTransform(np.float32(corners), dst)
+    crop = cv2.warpPerspective(image, H, (n, n), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    result = inspect_image(crop, InspectConfig(layout="single", tile_size_mm=(tile_size * 1e3 * (1 - 0.06),) * 2))
+    if result.status != "ok" or not result.tiles:
+        return Closeup("unknown", 0.0, (f"close-up not inspected: {result.error}",), crop)
+    t = result.tiles[0]
+    return Closeup(t.decision, float(t.crack.length_mm), tuple(t.reasons), crop)
