@@ -8,9 +8,7 @@ them in CI.
 
 from __future__ import annotations
 
-import importlib.util
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,10 +21,7 @@ from eyehand.loops.replace_world import HOME  # noqa: E402
 from eyehand.robot.backends.calibration import default_path, load_calibration  # noqa: E402
 from eyehand.robot.backends.firmata import FirmataBackend  # noqa: E402
 
-_HARNESS = Path(__file__).parents[1] / "robot" / "backends" / "simavr" / "harness.py"
-_spec = importlib.util.spec_from_file_location("eyehand_simavr_harness_replace", _HARNESS)
-harness = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(harness)
+from eyehand.testing import simavr as harness  # noqa: E402
 
 pytestmark = pytest.mark.slow
 #: the same bound, and for the same reason (Timer1 ticks of 0.5 µs, an ISR a few cycles

@@ -167,8 +167,10 @@ def dask_setup(service) -> None:
     ``--engine dask`` starts: Ctrl-C is the inspect run's to handle, as in the pool."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # Its workers' warnings when a stop cancels their tasks are not the user's business.
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    # Its workers' warnings when a stop cancels their tasks, and the heartbeat they may still
+    # send (and log with a traceback) while the scheduler shuts down, are not the user's
+    # business; a task's own failure reaches the run as that image's error entry.
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 @contextmanager
