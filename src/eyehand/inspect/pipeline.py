@@ -195,6 +195,9 @@ def inspect_image(image: np.ndarray, config: InspectConfig | None = None, *, pat
         layout = "wall"
         note = note or ("tile grid found" if config.layout == "auto" else None)
         corners_list = [(c.row, c.col, c.corners, c.partial) for c in cells]
+        if not corners_list:  # a lattice fitted off the frame: nothing in view to judge
+            return ImageResult(path, "no_grid", layout_note="the fitted lattice has no tile in view",
+                               image_size=full_size, seconds=time.perf_counter() - t0)
     else:
         layout = "single"
         corners_list = [(0, 0, np.array([[-0.5, -0.5], [Ww - 0.5, -0.5], [Ww - 0.5, Hh - 0.5], [-0.5, Hh - 0.5]]), False)]
