@@ -175,17 +175,29 @@ def dask_setup(service) -> None:
 
 @contextmanager
 def _signals_held():
-    """Block SIGINT and SIGTERM while worker processes are started: a child inherits the
-    mask, so a Ctrl-C during its start-up cannot reach it before it ignores SIGINT; in
-    the parent the signal waits and is delivered as soon as the block is lifted."""
-    if not hasattr(signal, "pthread_sigmask"):  # not POSIX: the initializer alone
+    """Hold SIGINT and SIGTERM while worker processes are started.
+
+    Blocked in this thread, so a child inherits the mask and a Ctrl-C during its start-up
+    cannot reach it before it ignores SIGINT. And recorded, not acted on, in this process:
+    the kernel may deliver the signal to another thread (tqdm's monitor, the pool's
+    manager) that does not block it, and Python would still raise KeyboardInterrupt here,
+    between a child's start and the write of its start-up data (the child then dies
+    printing an EOFError traceback). A held signal is raised again once all are started.
+    """
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
         yield
         return
+    held: list[int] = []
+    handlers = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
     old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s, h in handlers.items():
+            signal.signal(s, h)
+        if held:
+            signal.raise_signal(held[0])
 
 
 def _pool_batch(paths, config, workers) -> Iterator[Finished]:
