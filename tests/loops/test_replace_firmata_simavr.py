@@ -57,18 +57,8 @@ def _runs(values):
     return [v for i, v in enumerate(values) if i == 0 or v != values[i - 1]]
 
 
-@pytest.fixture(scope="module")
-def tools(tmp_path_factory):
-    try:
-        firmware = harness.fetch_firmware()
-        exe = harness.build_harness(tmp_path_factory.mktemp("simavr"))
-    except harness.Unavailable as exc:
-        pytest.skip(str(exc))
-    return exe, firmware
-
-
-def test_one_replacement_streams_calibrated_pulses(tools):
-    uno = harness.SimulatedUno(*tools, PINS)
+def test_one_replacement_streams_calibrated_pulses(simavr_tools):
+    uno = harness.SimulatedUno(*simavr_tools, PINS)
     try:
         tx = bytearray()
         board = FirmataBackend(uno.pty, CAL, tx_log=tx.extend, timeout=5.0)

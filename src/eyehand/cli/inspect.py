@@ -14,18 +14,9 @@ from pathlib import Path
 
 from eyehand import __version__
 from eyehand.cli import inspect_eval, inspect_run
-from eyehand.cli._run import EXIT_OK, Parser, attach_parsers, run_command, usage_error
+from eyehand.cli._run import EXIT_OK, Parser, attach_parsers, run_command, usage_error, whole_count
 from eyehand.cli.inspect_run import next_run_dir, sample_paths  # noqa: F401  (public helpers)
 
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
 
 
 def _cmd_synth(args) -> int:
@@ -69,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
                            description="Write N seeded synthetic wall photos into --out/images, "
                            "with masks/ and truth/ beside.")
     synth.add_argument("--out", required=True, metavar="DIR", help="the output folder itself (created)")
-    synth.add_argument("--n", type=_count, default=10, help="number of walls (default 10)")
+    synth.add_argument("--n", type=whole_count, default=10, help="number of walls (default 10)")
     synth.add_argument("--seed", type=int, default=0, help="seed of the first wall; wall k uses seed+k (default 0)")
     synth.add_argument("--json", action="store_true", help="print the folder and wall names as JSON")
     synth.set_defaults(func=_cmd_synth)

@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+from eyehand.cli._run import positive_number
+
 DEFAULT_DETECTOR = "classical"  # as in ``inspect run``
 # The library's values, spelled here so that building the parser imports nothing heavy
 # (tests/cli/test_grammar.py checks they match eyehand.inspect and eyehand.evaluate).
@@ -21,24 +23,15 @@ LAYOUTS = ("auto", "wall", "single")
 MATCH_TOLERANCE = 0.2
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return v
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options only a lattice folder uses (the ``eval`` parser holds the shared ones)."""
     g = p.add_argument_group("lattice folders (FOLDER/truth/*.json)")
     g.add_argument("--layout", choices=LAYOUTS, default="auto", help="inspect's --layout (default auto)")
-    g.add_argument("--tile-size-mm", nargs=2, type=_positive, default=None, metavar=("W", "H"),
+    g.add_argument("--tile-size-mm", nargs=2, type=positive_number, default=None, metavar=("W", "H"),
                    help="inspect's tile face size for mm measurements (default: unknown, mm against an "
                         "assumed 100 mm side, as in inspect run)")
-    g.add_argument("--match-tolerance", type=_positive, default=MATCH_TOLERANCE,
+    g.add_argument("--match-tolerance", type=positive_number, default=MATCH_TOLERANCE,
                    help=f"a predicted tile matches a truth cell when all 4 corners are within this "
                         f"fraction of the cell's side (default {MATCH_TOLERANCE:g})")
     g.add_argument("--manifest", type=Path, default=None,

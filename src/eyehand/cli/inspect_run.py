@@ -13,7 +13,6 @@ Exit codes (docs/cli.md): 0 done, 1 cracks found with --fail-on-crack, 2 usage e
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -22,7 +21,7 @@ from contextlib import closing
 from importlib import resources
 from pathlib import Path
 
-from eyehand.cli._run import usage_error
+from eyehand.cli._run import positive_number, usage_error, whole_count
 
 EXIT_OK, EXIT_CRACKS, EXIT_USAGE, EXIT_INPUT_FAILED, EXIT_NO_GRID, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 CRACKS_TOO = 10  # added to 3 or 4 when --fail-on-crack also found cracks
@@ -291,24 +290,6 @@ def _print_summary(args, doc: dict, out: Path) -> None:
     print(f"results: {out}/report.html  (report.json, tiles.csv, annotated/, masks/)")
 
 
-def _positive_mm(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return v
-
-
-def _workers(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
 
 
 def add_command(sub) -> None:
@@ -329,7 +310,7 @@ def add_command(sub) -> None:
     run.add_argument("--layout", choices=("auto", "wall", "single"), default="auto",
                      help="wall: find the tile grid (error if none); single: the whole image is one tile; "
                           "auto (default): the grid when one is found")
-    run.add_argument("--tile-size-mm", nargs=2, type=_positive_mm, default=None, metavar=("W", "H"),
+    run.add_argument("--tile-size-mm", nargs=2, type=positive_number, default=None, metavar=("W", "H"),
                      help="tile face size for mm measurements (W along the rows; turned if the photo shows it "
                           "the other way). Without it, mm are against an assumed 100 mm side, marked mm_assumed, "
                           "and lengths are also given in tile sides")
@@ -338,7 +319,7 @@ def add_command(sub) -> None:
     run.add_argument("--detector", choices=("classical", "learned"), default="classical",
                      help="crack detector (default classical; docs/cli.md says why)")
     run.add_argument("--fail-on-crack", action="store_true", help="exit 1 when any tile is to be replaced")
-    run.add_argument("--workers", type=_workers, default=1,
+    run.add_argument("--workers", type=whole_count, default=1,
                      help="processes, or Dask workers of a LocalCluster (default 1)")
     run.add_argument("--engine", choices=("local", "dask"), default="local",
                      help="local: this machine; dask: a dask.distributed cluster (the dask extra)")

@@ -124,8 +124,8 @@ def _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep=(0.5, 0.5)):
     A line is refitted when bands are found along at least ``keep[axis]`` of its in-image
     profiles. Returns ``refined`` {axis: {k: line}}, the grout half-widths in lattice units
     per axis, per measured line its *evidence* (the share of its in-image profiles that
-    cross a grout band of polarity ``sign``, the band's contrast relative to the faces'
-    brightness, and for refitted lines the band centres' scatter over the pitch), and its
+    cross a grout band of polarity ``sign`` and, for refitted lines, the band centres'
+    scatter over the pitch), and its
     *support* ``(first cell, shares per cell)``: the same share in each cell it runs along
     (NaN where most of the cell is outside the image).
     """
@@ -153,7 +153,7 @@ def _measure_lines(g32, H, i_range, j_range, sign, per_cell, keep=(0.5, 0.5)):
             sl, sr, ok, contrast = _band_edges(prof, offs, sign)
             ok &= inside
             if inside.sum() >= 4:
-                evidence[axis][k] = (float(ok.sum() / inside.sum()), float(np.median(contrast[ok])) if ok.any() else 0.0)
+                evidence[axis][k] = (float(ok.sum() / inside.sum()),)
             support[axis][k] = (span[0], inside.reshape(-1, n_per), np.where(ok, contrast, np.nan).reshape(-1, n_per))
             if ok.sum() < 4 or ok.sum() < keep[axis] * inside.sum():
                 continue
@@ -340,8 +340,7 @@ def _grid(fit, sign, Wimg, Himg, bond=None) -> Grid:
         residual_px=resid,
         image_size=(Wimg, Himg),
         line_evidence=tuple(e[0] for ax in (0, 1) for e in kept[ax]),
-        line_contrast=tuple(e[1] for ax in (0, 1) for e in kept[ax]),
-        line_scatter=tuple(e[2] for ax in (0, 1) for e in kept[ax]),
+        line_scatter=tuple(e[1] for ax in (0, 1) for e in kept[ax]),
         line_axis=tuple(ax for ax in (0, 1) for _ in kept[ax]),
         bond=bond,
     )

@@ -38,7 +38,6 @@ class Grid:
     residual_px: float
     image_size: tuple[int, int]  # (width, height)
     line_evidence: tuple[float, ...] = ()  # per refined line: share of profiles crossing a band
-    line_contrast: tuple[float, ...] = ()  # per refined line: band depth / face brightness
     line_scatter: tuple[float, ...] = ()  # per refined line: band-centre scatter / pitch
     line_axis: tuple[int, ...] = ()  # per refined line: 0 column line, 1 row line
     #: Running bond ``(head axis, s, direction, phase)``: the lines of ``head`` axis are head

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 import pybullet as p
 
+from eyehand.loops.eye_to_hand import look_at
 from eyehand.loops.replace_scene import MissionScene, MissionSpec
 from eyehand.robot import model as arm_model
 from eyehand.robot.backends.kinematic import KinematicArm
@@ -58,18 +59,6 @@ class Realism:
     def to_dict(self) -> dict:
         return {"encoder_ticks_per_rev": self.encoder_ticks, "measurement_delay_s": self.delay,
                 "camera_noise_sigma": self.noise_sigma, "exposure_s": self.exposure}
-
-
-def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """``world_T_cam`` (OpenCV axes) of a camera at ``eye`` looking at ``target``."""
-    z = np.asarray(target, float) - eye
-    z /= np.linalg.norm(z)
-    x = np.cross(z, up)
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = eye
-    return T
 
 
 def pybullet_camera(width: int, height: int, vfov_deg: float) -> PinholeCamera:

@@ -63,7 +63,9 @@ def ball_frame():
 
 
 @pytest.fixture(scope="session")
-def _eyehand_simavr_tools(tmp_path_factory):
+def simavr_tools(tmp_path_factory):
+    """``(harness executable, StandardFirmata firmware)`` for :class:`eyehand.testing.simavr.SimulatedUno`,
+    built once per session; skipped with the reason when simavr, gcc or npm is missing."""
     from eyehand.testing import simavr
 
     try:
@@ -75,7 +77,7 @@ def _eyehand_simavr_tools(tmp_path_factory):
 
 
 @pytest.fixture
-def firmata_board(_eyehand_simavr_tools):
+def firmata_board(simavr_tools):
     """A simulated Arduino Uno running StandardFirmata 2.4 (:class:`eyehand.testing.simavr.SimulatedUno`).
 
     Open ``board.pty`` at 57600 baud (e.g. ``FirmataBackend(board.pty, calibration)``);
@@ -87,6 +89,6 @@ def firmata_board(_eyehand_simavr_tools):
     from eyehand.testing import simavr
 
     pins = [s.pin for s in load_calibration("firmata", default_path("firmata")).servos]
-    board = simavr.SimulatedUno(*_eyehand_simavr_tools, pins)
+    board = simavr.SimulatedUno(*simavr_tools, pins)
     yield board
     board.stop()

@@ -34,19 +34,9 @@ CAL = load_calibration("firmata", default_path("firmata"))
 PINS = [s.pin for s in CAL.servos]
 
 
-@pytest.fixture(scope="module")
-def tools(tmp_path_factory):
-    try:
-        firmware = harness.fetch_firmware()
-        exe = harness.build_harness(tmp_path_factory.mktemp("simavr"))
-    except harness.Unavailable as exc:
-        pytest.skip(str(exc))
-    return exe, firmware
-
-
 @pytest.fixture()
-def uno(tools):
-    board = harness.SimulatedUno(*tools, PINS)
+def uno(simavr_tools):
+    board = harness.SimulatedUno(*simavr_tools, PINS)
     yield board
     board.stop()
 
